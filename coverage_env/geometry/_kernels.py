@@ -1,0 +1,330 @@
+"""Compiled kernels of the geometry layer (numba).
+
+One kernel, :func:`power_voronoi_sweep`: a multi-source, multi-label Dijkstra over a
+fixed-degree neighbour table, with a circular bucket queue (Dial's algorithm).
+
+Why the pieces are as they are
+------------------------------
+* **Implicit grid.**  Vertices live in a padded flat array (two ghost cells each side);
+  neighbours are ``v + offset[j]``, remapped through ``remap`` (``-1`` for obstacles,
+  the wrapped cell for periodic ghosts); ``emask[v]`` holds one bit per existing edge (no
+  corner cutting), and edge costs come from a deduplicated table ``ctab[crow[v], j]``
+  (one row for the plane, one per grid row for the sphere and torus).  What a relaxation
+  touches per vertex is a few bytes, which is what makes the sweep fast: the big
+  per-vertex tables of a general graph miss the cache once per vertex.
+* **Bucket queue.**  With a bucket width ``W`` no larger than the smallest edge cost, a
+  label popped from bucket ``b`` cannot be improved by any label of bucket ``b`` (every
+  edge adds at least ``W``), so buckets may be emptied in any order and distances are
+  exact.  ``B = floor(max_edge / W) + 2`` circular buckets suffice because a relaxation
+  moves a label at most ``max_edge`` ahead.  Buckets are singly linked lists threaded
+  through a label pool with a free list; the pool grows on demand (the kernel reports
+  overflow and the caller retries with a larger pool).
+* **Exact power cells.**  Robot ``k`` owns vertex ``q`` if it minimises
+  ``d_k(q)^2 + c_k`` (ties: lowest ``k``).  A single label per vertex keyed on that power
+  is wrong (a cell can swallow its neighbours' sites); so labels are per (vertex, robot)
+  and keyed on the distance ``d``.  A label ``(v, k, d)`` is *dominated* by a label
+  ``(v, j, d_j)`` with ``d_j <= d`` and ``d_j^2 + c_j <= d^2 + c_k`` (ties to the lower
+  index): extending both by any path of length ``L >= 0`` keeps the order, so ``k`` can
+  own nothing through ``v``.  Only dominated labels are dropped; everything else is
+  propagated.  Without offsets this reduces to plain multi-source Dijkstra.
+* **Directions.**  Each label carries the direction ``z`` in which its path leaves the
+  robot (metric-unit first-edge vectors at the robot).  With ``average=True``, the
+  direction is the path-count-weighted mean over *all* shortest paths: counts and summed
+  directions are accumulated along tight edges (``|d_u + w_uv - d_v| <= tol d_v``) into the
+  vertex's pending label; all tight predecessors are settled in earlier buckets, so the
+  sum is complete when the label pops.  Counts are kept as mantissa and power-of-two
+  exponent, so they neither overflow nor underflow on large grids.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["power_voronoi_sweep"]
+
+_TWO64 = 18446744073709551616.0  # 2**64
+
+
+# per-vertex record: settled owner's distance, pending label's distance, owner, pending robot
+_OD, _SD, _OW, _SK = 0, 1, 2, 3
+# path-average accumulators of the pending label: count, summed direction (x, y), exponent
+_AC, _AX, _AY, _AE = 0, 1, 2, 3
+# label record: ld distance; li vertex, robot, first-edge code; la count, exponent, direction.
+# The first-edge code indexes ``dirs``: ``s * (K + 1) + j`` for slot j out of seed s, then
+# ``S * (K + 1) + s`` for seed s itself (a root label).
+_LV, _LK, _LF = 0, 1, 2
+
+
+@njit(cache=True, nogil=True)
+def power_voronoi_sweep(
+    remap,  # (Np,) int32 padded index -> padded index of the vertex there, -1 = none
+    emask,  # (Np,) int64 bit j: edge slot j exists (bit K: the extra edge)
+    poff,  # (K,) int64 padded-index offset of each slot
+    crow,  # (Np,) int32 row of ctab for each vertex
+    ctab,  # (R, K) float64 edge costs
+    xdst,  # (Np,) int32 extra-edge target (padded index), read where bit K is set
+    xcost,  # (Np,) float64 extra-edge cost
+    seed_v,  # (S,) int64 padded index of each seed label
+    seed_k,  # (S,) int64 robot of each seed label
+    seed_d,  # (S,) float64 initial distance
+    dirs,  # (S * (K + 1) + S, 2) float64 first-edge directions, then seed directions
+    offsets,  # (n,) float64 power offsets c_k
+    average,  # bool: path-count-averaged directions
+    width,  # float64 bucket width (<= min edge cost)
+    nbuckets,  # int64, a power of two
+    pidx,  # (N,) int64 padded index of each vertex (output order)
+    vs,  # scratch (Np, 4) float64
+    av,  # scratch (Np, 4) float64
+    pdir,  # scratch (Np, 2) float64
+    ld,  # scratch (capacity,) float64 label distance
+    li,  # scratch (capacity, 3) int32 label vertex, robot, first-edge code
+    la,  # scratch (capacity, 4) float64 label path count, exponent, direction (averaging)
+    pnext,  # scratch (capacity,) int32
+    head,  # scratch (nbuckets,) int32
+    site_metric,  # (n, 2, 2) float64 metric at each robot
+    owner,  # out (N,) int32
+    dist,  # out (N,) float64
+    direction,  # out (N, 2) float64 unit in the owner's metric (zero where undefined)
+    coherence,  # out (N,) float64 length of the averaged metric-unit vector
+):
+    """Run the sweep; return the number of labels popped, or -1 if the pool overflowed."""
+    n_k = poff.shape[0]
+    n_slots = n_k + 1  # first-edge codes always reserve the extra slot
+    n_loop = n_k + 1 if xdst.shape[0] > 1 else n_k
+    capacity = ld.shape[0]
+    n_seed = seed_v.shape[0]
+    root0 = n_seed * n_slots
+    tol = 1e-10
+    inv_w = 1.0 / width
+    mask = nbuckets - 1
+    for i in range(pidx.shape[0]):
+        v = pidx[i]
+        vs[v, _OD] = np.inf
+        vs[v, _SK] = -1.0
+        vs[v, _OW] = -1.0
+    for b in range(nbuckets):
+        head[b] = -1
+    top = 0
+    free_head = -1
+    live = 0
+    cur = np.int64(1) << 62
+
+    # ---- seeds (not hot): the same push rule as the relaxation below
+    for s in range(seed_v.shape[0]):
+        w = seed_v[s]
+        kf = np.float64(seed_k[s])
+        nd = seed_d[s]
+        npw = nd * nd + offsets[seed_k[s]]
+        sk = vs[w, _SK]
+        replace = True
+        if sk >= 0:
+            sd = vs[w, _SD]
+            sp = sd * sd + offsets[np.int64(sk)]
+            if sd <= nd and (sp < npw or (sp == npw and sk <= kf)):
+                continue
+            replace = nd <= sd and (npw < sp or (npw == sp and kf < sk))
+        if top == capacity:
+            return -1
+        node = top
+        top += 1
+        ld[node] = nd
+        li[node, _LV] = w
+        li[node, _LK] = seed_k[s]
+        li[node, _LF] = root0 + s
+        la[node, _AC] = 1.0
+        la[node, _AE] = 0.0
+        la[node, _AX] = dirs[root0 + s, 0]
+        la[node, _AY] = dirs[root0 + s, 1]
+        b = np.int64(nd * inv_w)
+        if b < cur:
+            cur = b
+        pos = b & mask
+        pnext[node] = head[pos]
+        head[pos] = node
+        live += 1
+        if replace:
+            vs[w, _SK] = kf
+            vs[w, _SD] = nd
+            if average:
+                av[w, _AC] = 1.0
+                av[w, _AX] = dirs[root0 + s, 0]
+                av[w, _AY] = dirs[root0 + s, 1]
+                av[w, _AE] = 0.0
+
+    pops = 0
+    while live > 0:
+        pos = cur & mask
+        node = head[pos]
+        if node < 0:
+            cur += 1
+            continue
+        head[pos] = -1
+        while node >= 0:
+            nxt = pnext[node]
+            live -= 1
+            pops += 1
+            d = ld[node]
+            v = np.int64(li[node, _LV])
+            k = np.int64(li[node, _LK])
+            kf = np.float64(k)
+            code = np.int64(li[node, _LF])
+            root = code - root0
+            if average:
+                if vs[v, _SK] == kf and vs[v, _SD] == d:
+                    c = av[v, _AC]
+                    e = av[v, _AE]
+                    sx = av[v, _AX]
+                    sy = av[v, _AY]
+                else:
+                    c = la[node, _AC]
+                    e = la[node, _AE]
+                    sx = la[node, _AX]
+                    sy = la[node, _AY]
+            else:
+                c = 1.0
+                e = 0.0
+                sx = dirs[code, 0]
+                sy = dirs[code, 1]
+            pnext[node] = free_head  # recycle: its fields are read
+            free_head = node
+            node = nxt
+
+            ck = offsets[k]
+            p = d * d + ck
+            o = vs[v, _OW]
+            if o >= 0:
+                od = vs[v, _OD]
+                op = od * od + offsets[np.int64(o)]
+                if not (p < op or (p == op and kf < o)):
+                    if od <= d:
+                        continue  # dominated by the owner: propagates nothing
+                    o = -2.0  # keeps its owner but must propagate
+            if o != -2.0:
+                vs[v, _OW] = kf
+                vs[v, _OD] = d
+                pdir[v, 0] = sx / c
+                pdir[v, 1] = sy / c
+            if average and c >= _TWO64:
+                c *= 1.0 / _TWO64
+                sx *= 1.0 / _TWO64
+                sy *= 1.0 / _TWO64
+                e += 64.0
+            m = emask[v]
+            row = crow[v]
+            for j in range(n_loop):
+                if not (m >> j) & 1:
+                    continue
+                if j < n_k:
+                    w = np.int64(remap[v + poff[j]])
+                    nd = d + ctab[row, j]
+                else:
+                    w = np.int64(xdst[v])
+                    nd = d + xcost[v]
+                ow = vs[w, _OW]
+                if ow >= 0:
+                    wd = vs[w, _OD]
+                    if wd <= nd:
+                        if ow == kf:
+                            continue
+                        op = wd * wd + offsets[np.int64(ow)]
+                        npw = nd * nd + ck
+                        if op < npw or (op == npw and ow <= kf):
+                            continue
+                if root >= 0:
+                    ccode = root * n_slots + j
+                    cc = 1.0
+                    ce = 0.0
+                    csx = dirs[ccode, 0]
+                    csy = dirs[ccode, 1]
+                else:
+                    ccode = code
+                    cc = c
+                    ce = e
+                    csx = sx
+                    csy = sy
+                sk = vs[w, _SK]
+                replace = True
+                if sk == kf:
+                    sd = vs[w, _SD]
+                    if average and abs(nd - sd) <= tol * nd:
+                        # another shortest path into w's pending label: accumulate
+                        se = av[w, _AE]
+                        if ce == se:
+                            av[w, _AC] += cc
+                            av[w, _AX] += csx
+                            av[w, _AY] += csy
+                        elif ce > se:
+                            f = math.ldexp(1.0, np.int64(se - ce))
+                            av[w, _AC] = av[w, _AC] * f + cc
+                            av[w, _AX] = av[w, _AX] * f + csx
+                            av[w, _AY] = av[w, _AY] * f + csy
+                            av[w, _AE] = ce
+                        else:
+                            f = math.ldexp(1.0, np.int64(ce - se))
+                            av[w, _AC] += cc * f
+                            av[w, _AX] += csx * f
+                            av[w, _AY] += csy * f
+                        continue
+                    if sd <= nd:
+                        continue
+                elif sk >= 0:
+                    sd = vs[w, _SD]
+                    sp = sd * sd + offsets[np.int64(sk)]
+                    npw = nd * nd + ck
+                    if sd <= nd and (sp < npw or (sp == npw and sk <= kf)):
+                        continue
+                    replace = nd <= sd and (npw < sp or (npw == sp and kf < sk))
+                if free_head >= 0:
+                    nn = free_head
+                    free_head = pnext[nn]
+                else:
+                    if top == capacity:
+                        return -1
+                    nn = top
+                    top += 1
+                ld[nn] = nd
+                li[nn, _LV] = w
+                li[nn, _LK] = k
+                li[nn, _LF] = ccode
+                if average:
+                    la[nn, _AC] = cc
+                    la[nn, _AE] = ce
+                    la[nn, _AX] = csx
+                    la[nn, _AY] = csy
+                bpos = np.int64(nd * inv_w) & mask
+                pnext[nn] = head[bpos]
+                head[bpos] = nn
+                live += 1
+                if replace:
+                    vs[w, _SK] = kf
+                    vs[w, _SD] = nd
+                    if average:
+                        av[w, _AC] = cc
+                        av[w, _AX] = csx
+                        av[w, _AY] = csy
+                        av[w, _AE] = ce
+    for i in range(pidx.shape[0]):
+        v = pidx[i]
+        o = vs[v, _OW]
+        owner[i] = np.int32(o)
+        direction[i, 0] = 0.0
+        direction[i, 1] = 0.0
+        coherence[i] = 0.0
+        if o >= 0:
+            dist[i] = vs[v, _OD]
+            zx = pdir[v, 0]
+            zy = pdir[v, 1]
+            ko = np.int64(o)
+            q = (site_metric[ko, 0, 0] * zx * zx + 2.0 * site_metric[ko, 0, 1] * zx * zy
+                 + site_metric[ko, 1, 1] * zy * zy)
+            if q > 0.0:
+                nz = math.sqrt(q)
+                coherence[i] = nz
+                direction[i, 0] = zx / nz
+                direction[i, 1] = zy / nz
+        else:
+            dist[i] = np.inf
+    return pops
