@@ -122,11 +122,18 @@ def validate_sites(space: GridSpace, sites, name: str = "sites") -> np.ndarray:
     return p
 
 
+_MODES = {"first_edge": False, "path_average": True}
+
+
 def _pad_slots(vec: np.ndarray, n: int) -> np.ndarray:
     """Edge vectors for every kernel slot (the extra slot is (1, 0) where a chart has none)."""
-    if vec.shape[0] == n:
-        return vec
-    return np.vstack([vec, np.tile([1.0, 0.0], (n - vec.shape[0], 1))])
+    if vec.shape[0] < n:
+        vec = np.vstack([vec, np.tile([1.0, 0.0], (n - vec.shape[0], 1))])
+    unused = ~np.any(vec != 0, axis=1)
+    if unused.any():
+        vec = vec.copy()
+        vec[unused] = (1.0, 0.0)
+    return vec
 
 
 def _seeds(space: GridSpace, sites: np.ndarray, site_v: np.ndarray, g_site: np.ndarray):
@@ -259,8 +266,8 @@ def geodesic_voronoi(
         if not np.all(np.isfinite(c)):
             raise ValueError("offsets must be finite")
     mode = space.direction if direction is None else direction
-    if mode not in ("first_edge", "path_average"):
-        raise ValueError(f"direction must be 'first_edge' or 'path_average', got {mode!r}")
+    if mode not in _MODES:
+        raise ValueError(f"direction must be one of {sorted(_MODES)}, got {mode!r}")
     site_v = space.nearest_vertex(p)
     g_site = space.metric(p)
     sv, sk, sd, sself, sedge = _seeds(space, p, site_v, g_site)
@@ -277,7 +284,7 @@ def geodesic_voronoi(
             space._remap, space._emask, space._poff, space._crow, space._ctab,
             space._xdst, space._xcost, space._pidx[sv], sk, sd,
             np.concatenate([sedge.reshape(-1, 2), sself]), c,
-            mode == "path_average", width, nbuckets, space._pidx,
+            _MODES[mode], width, nbuckets, space._pidx,
             scratch["vs"], scratch["av"], scratch["pdir"], scratch["ld"], scratch["li"],
             scratch["la"], scratch["pnext"], scratch["head"], g_site, owner, dist, direc,
             coherence,
