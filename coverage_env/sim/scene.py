@@ -2,7 +2,8 @@
 
 The scene holds
 
-* a floor plane (geom group 2, so lidars ignore it) and a light;
+* a floor plane (geom group 3; a visual-only checker copy in group 5 for chase views; lidars
+  see neither) and a light;
 * the walls: the map's obstacle cells merged into few axis-aligned boxes
   (:func:`coverage_env.sim.walls.wall_boxes`; geom group 0, static), placed through the
   map's ``origin`` (rotated by its yaw where there is one);
@@ -43,12 +44,15 @@ from .robot import PALETTE, DiffDriveParams, RobotConfig, robot_xml_path
 from .walls import WallReport, wall_boxes
 
 __all__ = ["SceneConfig", "RobotHandle", "Scene", "build_scene", "yaw_quat",
-           "GROUP_WALLS", "GROUP_ROBOT", "GROUP_VISUAL", "GROUP_MARKER"]
+           "GROUP_WALLS", "GROUP_ROBOT", "GROUP_VISUAL", "GROUP_FLOOR", "GROUP_MARKER",
+           "GROUP_FLOOR_GRID"]
 
 GROUP_WALLS = 0   #: walls (static boxes): seen by lidars
 GROUP_ROBOT = 1   #: robot collision geoms: seen by *other* robots' lidars
-GROUP_VISUAL = 2  #: floor and decoration: ignored by lidars
+GROUP_VISUAL = 2  #: robot decoration (lidar housing, stripes): ignored by lidars
+GROUP_FLOOR = 3   #: the plain collision floor: drawn in top-down views only
 GROUP_MARKER = 4  #: top-down robot markers: visual only, hidden in chase views
+GROUP_FLOOR_GRID = 5  #: visual-only checker floor: drawn in chase views only
 
 BASE_Z = 0.0005   # spawn height of the robot's body origin (wheels 0.5 mm above the floor)
 
@@ -274,8 +278,8 @@ def build_scene(occ: OccupancyMap, poses: Sequence[Sequence[float]],
     spec.visual.global_.offheight = config.offscreen_size
     spec.visual.quality.offsamples = 0      # MSAA costs ~4x on llvmpipe
     spec.visual.quality.shadowsize = 0
-    spec.visual.headlight.ambient = [0.45, 0.45, 0.45]
-    spec.visual.headlight.diffuse = [0.5, 0.5, 0.5]
+    spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
+    spec.visual.headlight.diffuse = [0.35, 0.35, 0.35]
     spec.visual.headlight.specular = [0.0, 0.0, 0.0]
 
     w_m, h_m = wall_map.size_m
@@ -291,17 +295,33 @@ def build_scene(occ: OccupancyMap, poses: Sequence[Sequence[float]],
 
     wb = spec.worldbody
     wb.add_light(name="sun", type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, dir=[0.3, 0.2, -1.0],
-                 diffuse=[0.5, 0.5, 0.5], specular=[0, 0, 0], castshadow=False,
+                 diffuse=[0.35, 0.35, 0.35], specular=[0, 0, 0], castshadow=False,
                  pos=[float(cx), float(cy), 10.0])
-    wb.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE,
-                size=[half_diag + 1.0, half_diag + 1.0, 0.1], pos=[float(cx), float(cy), 0.0],
-                rgba=[0.86, 0.86, 0.82, 1.0], group=GROUP_VISUAL, friction=[1.0, 0.005, 0.0001],
+    # The collision floor is plain (group 3: top-down views; a textured plane costs ~3x on
+    # llvmpipe at whole-map scale); a visual-only 1 m checker floor (group 5) just above it
+    # is shown in chase views, where motion should read. Lidars ignore both groups.
+    spec.add_texture(name="floor_grid", type=mujoco.mjtTexture.mjTEXTURE_2D,
+                     builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER, rgb1=[0.80, 0.79, 0.75],
+                     rgb2=[0.70, 0.69, 0.65], width=64, height=64)
+    grid_mat = spec.add_material(name="floor_grid", texrepeat=[0.5, 0.5], texuniform=True,
+                                 reflectance=0.0, specular=0.0, shininess=0.0)
+    grid_mat.textures[int(mujoco.mjtTextureRole.mjTEXROLE_RGB)] = "floor_grid"
+    spec.add_material(name="floor", rgba=[0.78, 0.77, 0.73, 1.0], specular=0.0, shininess=0.0,
+                      reflectance=0.0)
+    spec.add_material(name="wall", rgba=[0.40, 0.42, 0.48, 1.0], specular=0.0, shininess=0.0,
+                      reflectance=0.0)
+    fsize = [half_diag + 1.0, half_diag + 1.0, 0.1]
+    wb.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=fsize,
+                pos=[float(cx), float(cy), 0.0], material="floor", group=GROUP_FLOOR,
+                friction=[1.0, 0.005, 0.0001],
                 contype=2, conaffinity=2)  # collision layer 2: wheels and casters only
+    wb.add_geom(name="floor_grid", type=mujoco.mjtGeom.mjGEOM_PLANE, size=fsize,
+                pos=[float(cx), float(cy), 0.0005], material="floor_grid", group=GROUP_FLOOR_GRID,
+                contype=0, conaffinity=0)
 
     # Walls: box centres in map-local metres, then through the origin pose.
     H = config.wall_height
     wall_quat = yaw_quat(yaw0)
-    wall_rgba = [0.35, 0.37, 0.42, 1.0]
     if len(boxes):
         lo = boxes[:, :2] * res
         hi = boxes[:, 2:] * res
@@ -311,7 +331,7 @@ def build_scene(occ: OccupancyMap, poses: Sequence[Sequence[float]],
             wb.add_geom(name=f"wall_{k}", type=mujoco.mjtGeom.mjGEOM_BOX,
                         size=[float(halves[k, 0]), float(halves[k, 1]), H / 2],
                         pos=[float(centres[k, 0]), float(centres[k, 1]), H / 2],
-                        quat=list(wall_quat), rgba=wall_rgba, group=GROUP_WALLS,
+                        quat=list(wall_quat), material="wall", group=GROUP_WALLS,
                         friction=[0.4, 0.005, 0.0001], contype=1, conaffinity=1)
 
     # Top-down orthographic camera: fovy is the visible height in metres.

@@ -64,7 +64,7 @@
             pos="0.12 0 0.41" rgba="1 1 1 1"/>
       <site name="lidar" pos="0 0 0.1" size="0.01"/>
       <site name="imu" pos="0 0 0.085" size="0.01"/>
-      <camera name="chase" mode="trackcom" pos="-1.2 0 0.9" xyaxes="0 -1 0 0.6 0 0.8"/>
+      <camera name="chase" pos="-0.9 0 0.6" xyaxes="0 -1 0 0.5 0 0.866" fovy="70"/>
       <body name="left_wheel" pos="0 0.115 0.035">
         <joint name="left_wheel" class="wheel"/>
         <geom name="left_wheel" class="wheel"/>

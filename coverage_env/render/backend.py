@@ -1,0 +1,147 @@
+"""OpenGL backend selection for off-screen MuJoCo rendering.
+
+MuJoCo picks its GL backend from ``MUJOCO_GL`` once, when :mod:`mujoco` is imported.
+:mod:`coverage_env.sim._gl` (imported before mujoco by this package and by
+:mod:`coverage_env.sim`) sets ``MUJOCO_GL=egl`` when the user has not chosen one and
+``libEGL`` exists, else ``osmesa`` when ``libOSMesa`` exists. :func:`make_renderer` then
+creates a :class:`mujoco.Renderer`; if that fails and OSMesa has not been tried and can still
+be loaded in this process (PyOpenGL not yet bound to another platform), it retries with
+OSMesa; otherwise it raises :class:`RenderBackendError`, whose message lists every backend
+with what happened to it and how to choose another.
+
+Example
+-------
+>>> from coverage_env.render import gl_available
+>>> isinstance(gl_available(), bool)
+True
+"""
+
+from __future__ import annotations
+
+import ctypes.util
+import os
+import subprocess
+import sys
+
+from ..sim import _gl  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
+
+import mujoco
+
+__all__ = ["RenderBackendError", "make_renderer", "gl_available", "probe_backends", "gl_backend"]
+
+
+class RenderBackendError(RuntimeError):
+    """No OpenGL backend could create an off-screen MuJoCo context."""
+
+
+def gl_backend() -> str:
+    """The ``MUJOCO_GL`` value in effect (``""`` = MuJoCo's default, GLFW)."""
+    return os.environ.get("MUJOCO_GL", "")
+
+
+def _libraries() -> str:
+    libs = {"EGL": ctypes.util.find_library("EGL"), "OSMesa": ctypes.util.find_library("OSMesa"),
+            "GL": ctypes.util.find_library("GL")}
+    return ", ".join(f"lib{k}: {'found' if v else 'missing'}" for k, v in libs.items())
+
+
+def probe_backends(timeout: float = 30.0) -> dict[str, str]:
+    """Try each backend in a fresh Python process; ``{backend: "ok" or the error}``.
+
+    Slow (one interpreter start per backend); used to explain a failure.
+    """
+    code = ("import mujoco;m=mujoco.MjModel.from_xml_string('<mujoco><worldbody><geom size=\"1\"/>"
+            "</worldbody></mujoco>');r=mujoco.Renderer(m,8,8);r.update_scene(mujoco.MjData(m));"
+            "r.render();print('ok')")
+    out = {}
+    for b in ("egl", "osmesa", "glfw"):
+        env = {k: v for k, v in os.environ.items() if k != "PYOPENGL_PLATFORM"}
+        env["MUJOCO_GL"] = b
+        try:
+            p = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                               text=True, timeout=timeout)
+            if p.returncode == 0 and "ok" in p.stdout:
+                out[b] = "ok"
+            else:
+                lines = (p.stderr or p.stdout).strip().splitlines()
+                out[b] = lines[-1] if lines else f"exit code {p.returncode}"
+        except Exception as e:  # pragma: no cover - timeout or spawn failure
+            out[b] = f"{type(e).__name__}: {e}"
+    return out
+
+
+def _error(errors: list[tuple[str, BaseException]], probe: bool) -> RenderBackendError:
+    lines = [f"  MUJOCO_GL={b or '(unset: glfw)'} in this process: {type(e).__name__}: {e}"
+             for b, e in errors]
+    if probe:
+        for b, msg in probe_backends().items():
+            lines.append(f"  MUJOCO_GL={b} in a fresh process: {msg}")
+    return RenderBackendError(
+        "no OpenGL backend could create an off-screen MuJoCo context.\n" + "\n".join(lines)
+        + f"\n  ({_libraries()})\n"
+        "Choose a backend before importing mujoco: MUJOCO_GL=egl (GPU or Mesa's libEGL), "
+        "MUJOCO_GL=osmesa (software; apt install libosmesa6), or MUJOCO_GL=glfw (needs a display).")
+
+
+def make_renderer(model: mujoco.MjModel, height: int, width: int, *, probe_on_error: bool = True
+                  ) -> mujoco.Renderer:
+    """Create a :class:`mujoco.Renderer`, falling back to OSMesa, else a clear error.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+    height, width : int
+        Pixels; at most the model's off-screen buffer (``SceneConfig.offscreen_size``).
+    probe_on_error : bool
+        On failure, try every backend in a subprocess to list what works.
+
+    Returns
+    -------
+    mujoco.Renderer
+
+    Raises
+    ------
+    RenderBackendError
+        No backend works.
+    ValueError
+        The size exceeds the model's off-screen buffer.
+    """
+    errors: list[tuple[str, BaseException]] = []
+    try:
+        return mujoco.Renderer(model, height=height, width=width)
+    except ValueError:
+        raise
+    except Exception as e:  # ImportError, RuntimeError, GL errors
+        errors.append((gl_backend(), e))
+    if gl_backend() != "osmesa" and "OpenGL" not in sys.modules:
+        try:
+            from mujoco.osmesa import GLContext  # noqa: F401
+
+            from mujoco.rendering.classic import gl_context
+
+            gl_context.GLContext = GLContext
+            os.environ["MUJOCO_GL"] = "osmesa"
+            return mujoco.Renderer(model, height=height, width=width)
+        except Exception as e:
+            errors.append(("osmesa", e))
+    raise _error(errors, probe_on_error)
+
+
+_AVAILABLE: bool | None = None
+
+
+def gl_available() -> bool:
+    """Whether an off-screen renderer can be created in this process (cached)."""
+    global _AVAILABLE
+    if _AVAILABLE is None:
+        try:
+            m = mujoco.MjModel.from_xml_string(
+                "<mujoco><worldbody><geom size='1'/></worldbody></mujoco>")
+            r = make_renderer(m, 8, 8, probe_on_error=False)
+            r.update_scene(mujoco.MjData(m))
+            r.render()
+            r.close()
+            _AVAILABLE = True
+        except Exception:
+            _AVAILABLE = False
+    return _AVAILABLE
