@@ -405,10 +405,14 @@ class GridSpace:
         y: tuple[float, float] = (np.pi / 16, 3 * np.pi / 4),
         shape: tuple[int, int] = (200, 200),
         *,
-        connectivity: int = 8,
+        connectivity: int = 16,
         direction: str = "path_average",
     ) -> "GridSpace":
         """A patch of the unit sphere, metric ``diag(1, sin^2 x)`` (the paper's Fig. 5).
+
+        16-connected by default: on a curved metric shortest paths have no exact ties, so
+        averaging cannot undo the 8-neighbour quantisation of the first edge (measured on a
+        150 x 150 patch: mean direction error 15 degrees with 8 neighbours, 7 with 16).
 
         Examples
         --------
@@ -432,13 +436,14 @@ class GridSpace:
         shape: tuple[int, int] = (100, 200),
         free: np.ndarray | None = None,
         *,
-        connectivity: int = 8,
+        connectivity: int = 16,
         direction: str = "path_average",
     ) -> "GridSpace":
         """A torus of radii ``R > r``: metric ``diag(r^2, (R + r cos x)^2)``, both axes wrap.
 
         ``x`` is the angle around the tube (``x = 0`` on the outer equator), ``y`` the angle
-        around the axis; both in ``[0, 2 pi)``.
+        around the axis; both in ``[0, 2 pi)``.  16-connected by default (a curved metric;
+        see :meth:`sphere_patch`).
 
         Examples
         --------
