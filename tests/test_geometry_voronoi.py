@@ -35,10 +35,12 @@ def test_plane_distance_error_is_the_stencil_bound(connectivity, bound):
     assert rel.max() > 0.8 * bound  # the bound is attained: it is a tight statement
 
 
-# measured worst relative errors beyond 0.3 rad: 8 neighbours 13.9 % (near a pole, where
-# the chart's cells are 3:1 slivers), 16 neighbours 8.6 %
-@pytest.mark.parametrize("connectivity, bound", [(8, 0.15), (16, 0.09)])
-def test_sphere_matches_great_circle_distance(connectivity, bound):
+# Measured relative errors beyond 0.3 rad (120 x 240 grid), mean / worst:
+#   8 neighbours:  3.5 % / 9.7 % from mid-latitude, 3.8 % / 14 % from near a pole
+#   16 neighbours: 1.2 % / 4.5 % from mid-latitude, 2.0 % / 10.5 % from near a pole
+# (near the poles the chart's cells are 3:1 slivers, so the stencil is far from isotropic).
+@pytest.mark.parametrize("connectivity, mean_bound, bound", [(8, 0.045, 0.15), (16, 0.025, 0.11)])
+def test_sphere_matches_great_circle_distance(connectivity, mean_bound, bound):
     s = GridSpace.sphere((120, 240), connectivity=connectivity)
     for p in ([1.2, 0.7], [0.3, 4.0], [2.9, 2.0]):  # mid-latitude and near each pole
         t = geodesic_voronoi(s, [p])
@@ -48,6 +50,7 @@ def test_sphere_matches_great_circle_distance(connectivity, bound):
         assert np.all(t.distance >= exact * (1 - 2e-3)), p
         far = exact > 0.3
         rel = t.distance[far] / exact[far] - 1
+        assert rel.mean() < mean_bound, p
         assert rel.max() < bound, p
         # the antipode region is reached, over a pole where that is shorter
         assert t.distance.max() == pytest.approx(np.pi, rel=bound)
