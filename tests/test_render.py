@@ -84,7 +84,8 @@ def test_topdown_shows_walls_floor_and_markers(office_sim) -> None:
         assert img.shape == (size, size, 3) and img.dtype == np.uint8
         # robot markers sit where the robots are, in the robots' colours
         for k, (x, y, yaw) in enumerate(office_sim.poses()):
-            back = (x - 0.3 * np.cos(yaw), y - 0.3 * np.sin(yaw))   # the disc, not the tick
+            rad = office_sim.model.geom(f"robot_{k}/marker_disc").size[0]
+            back = (x - 0.6 * rad * np.cos(yaw), y - 0.6 * rad * np.sin(yaw))  # disc, not tick
             row, col = _topdown_pixel(office_sim, back, size)
             px = img[row, col].astype(int)
             rgb = np.array(PALETTE[k][:3]) * 255
@@ -143,7 +144,8 @@ def test_overlay_base_layout(room) -> None:
     assert (col, row) == pytest.approx((100.0, 100.0))
     assert img[100, 100].mean() < 100            # the block (obstacle) is dark
     assert img[100, 40].mean() > 200             # free floor is light
-    assert img[52, 100].mean() < 100             # top wall (y = 4.95 m) at row 51.x
+    assert img[51, 100].mean() < 100             # top wall row (y 4.90-5.00 m) -> pixel row 51
+    assert img[52, 100].mean() > 200             # just below it: free
 
 
 def test_overlay_field_owner_robots_tracks(room) -> None:
@@ -153,9 +155,11 @@ def test_overlay_field_owner_robots_tracks(room) -> None:
     owner = np.where(np.arange(grid.shape[0])[:, None] < 10, 0, 1) * np.ones(grid.shape, int)
     owner[~grid.free] = -1
     img = ov.draw(field=field, field_range=(0.0, 1.0))
-    left, right = img[130, 20].astype(int), img[130, 180].astype(int)
-    assert np.abs(left - colormap([0.0])[0]).max() <= 20      # low end of the colour map
-    assert np.abs(right - colormap([1.0])[0]).max() <= 20     # high end
+    left, right = img[130, 3].astype(int), img[130, 196].astype(int)   # grid columns 0 and 19
+    assert np.array_equal(left, colormap([0.0], 0.0, 1.0)[0])  # low end of the colour map
+    assert np.array_equal(right, colormap([1.0], 0.0, 1.0)[0])  # high end
+    mid = img[130, 100].astype(int)                           # x = 5.0 m: grid column 10
+    assert np.array_equal(mid, colormap([10 / 19], 0.0, 1.0)[0])
     # boundaries between owners: a dark column at x = 5 m (pixel col 100)
     img = ov.draw(owner=owner)
     dark = img[60:140, 98:102].mean(axis=2) < 60
@@ -167,9 +171,11 @@ def test_overlay_field_owner_robots_tracks(room) -> None:
     track = [np.column_stack([np.linspace(1, 2, 20), np.full(20, 1.0)]),
              np.column_stack([np.full(20, 8.0), np.linspace(2, 3.5, 20)])]
     img = ov.draw(poses=poses, trajectories=track, radii=[1.0, 0.5])
-    for k, (x, y, _) in enumerate(poses):
-        c, r = ov.world_to_pixel([x, y]).astype(int)
-        assert np.array_equal(img[r, c], robot_color(k))
+    for k, (x, y, yaw) in enumerate(poses):
+        c, r = ov.world_to_pixel([x - 0.1 * np.cos(yaw), y - 0.1 * np.sin(yaw)]).astype(int)
+        assert np.array_equal(img[r, c], robot_color(k))      # the disc, behind the heading tick
+        c, r = ov.world_to_pixel([x + 0.25 * np.cos(yaw), y + 0.25 * np.sin(yaw)]).astype(int)
+        assert np.array_equal(img[r, c], (0, 0, 0))           # the heading tick points ahead
     c, r = ov.world_to_pixel([1.3, 1.0]).astype(int)            # on robot 0's track
     assert np.array_equal(img[r, c], robot_color(0))
     c, r = ov.world_to_pixel([2.0 + 1.0, 1.0]).astype(int)      # on its footprint circle
@@ -223,11 +229,11 @@ def _frames(n: int = 5, h: int = 50, w: int = 70) -> list[np.ndarray]:
 
 
 def test_mp4_writer_round_trip(tmp_path: Path) -> None:
-    import imageio.v2 as iio
+    import imageio.v3 as iio3
 
     path = write_video(tmp_path / "v.mp4", _frames(), fps=5)
     assert path.suffix == ".mp4" and path.stat().st_size > 0
-    frames = list(iio.get_reader(str(path)))
+    frames = iio3.imread(str(path))
     assert len(frames) == 5
     assert frames[0].shape == (64, 80, 3)         # padded up to macro blocks of 16
     assert frames[4][:50, :50, 0].mean() > 150 and frames[0][:50, 30:60].mean() < 40

@@ -4,9 +4,10 @@ MuJoCo picks its GL backend from ``MUJOCO_GL`` once, when :mod:`mujoco` is impor
 :mod:`coverage_env.sim._gl` (imported before mujoco by this package and by
 :mod:`coverage_env.sim`) sets ``MUJOCO_GL=egl`` when the user has not chosen one and
 ``libEGL`` exists, else ``osmesa`` when ``libOSMesa`` exists. :func:`make_renderer` then
-creates a :class:`mujoco.Renderer`; if that fails and OSMesa has not been tried and can still
-be loaded in this process (PyOpenGL not yet bound to another platform), it retries with
-OSMesa; otherwise it raises :class:`RenderBackendError`, whose message lists every backend
+creates a :class:`mujoco.Renderer`; if that fails (for instance because :mod:`mujoco` was
+imported before ``MUJOCO_GL`` was set and chose GLFW without a display), it retries with
+EGL and then OSMesa in this process, as long as PyOpenGL is not yet bound to another
+platform; otherwise it raises :class:`RenderBackendError`, whose message lists every backend
 with what happened to it and how to choose another.
 
 Example
@@ -70,9 +71,9 @@ def probe_backends(timeout: float = 30.0) -> dict[str, str]:
     return out
 
 
-def _error(errors: list[tuple[str, BaseException]], probe: bool) -> RenderBackendError:
-    lines = [f"  MUJOCO_GL={b or '(unset: glfw)'} in this process: {type(e).__name__}: {e}"
-             for b, e in errors]
+def _error(errors: list[tuple[str, BaseException | str]], probe: bool) -> RenderBackendError:
+    lines = [f"  MUJOCO_GL={b or '(unset: glfw)'} in this process: "
+             + (e if isinstance(e, str) else f"{type(e).__name__}: {e}") for b, e in errors]
     if probe:
         for b, msg in probe_backends().items():
             lines.append(f"  MUJOCO_GL={b} in a fresh process: {msg}")
@@ -106,24 +107,51 @@ def make_renderer(model: mujoco.MjModel, height: int, width: int, *, probe_on_er
     ValueError
         The size exceeds the model's off-screen buffer.
     """
-    errors: list[tuple[str, BaseException]] = []
-    try:
-        return mujoco.Renderer(model, height=height, width=width)
-    except ValueError:
-        raise
-    except Exception as e:  # ImportError, RuntimeError, GL errors
-        errors.append((gl_backend(), e))
-    if gl_backend() != "osmesa" and "OpenGL" not in sys.modules:
+    errors: list[tuple[str, BaseException | str]] = []
+    current = gl_backend().lower()
+    glfw_default = current in ("", "glfw") and sys.platform.startswith("linux")
+    headless = not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    if glfw_default and headless:
+        # mujoco was imported before MUJOCO_GL was set and chose GLFW; without a display it
+        # cannot work, and a failed GLFW attempt leaves the process unable to try EGL.
+        errors.append((current, "not tried: GLFW needs a display (no DISPLAY/WAYLAND_DISPLAY)"))
+    else:
         try:
-            from mujoco.osmesa import GLContext  # noqa: F401
-
+            return mujoco.Renderer(model, height=height, width=width)
+        except ValueError:
+            raise
+        except Exception as e:  # ImportError, RuntimeError, GL errors
+            errors.append((current, e))
+            if glfw_default:
+                raise _error(errors, probe_on_error) from e
+    # In-process fallbacks. mujoco chose its backend at import time (maybe GLFW, if it was
+    # imported before MUJOCO_GL was set); another backend can still be swapped in as long as
+    # PyOpenGL has not been bound to a different platform.
+    for name in ("egl", "osmesa"):
+        if name == gl_backend():
+            continue
+        bound = os.environ.get("PYOPENGL_PLATFORM", "")
+        if "OpenGL" in sys.modules and bound.lower() != name:
+            errors.append((name, f"not tried: PyOpenGL is already bound to {bound or 'its default'}"))
+            continue
+        try:
+            if name == "egl":
+                from mujoco.egl import GLContext
+            else:
+                from mujoco.osmesa import GLContext
             from mujoco.rendering.classic import gl_context
 
+            renderer_cls_ctx = gl_context.GLContext
             gl_context.GLContext = GLContext
-            os.environ["MUJOCO_GL"] = "osmesa"
-            return mujoco.Renderer(model, height=height, width=width)
+            try:
+                r = mujoco.Renderer(model, height=height, width=width)
+            except Exception:
+                gl_context.GLContext = renderer_cls_ctx
+                raise
+            os.environ["MUJOCO_GL"] = name
+            return r
         except Exception as e:
-            errors.append(("osmesa", e))
+            errors.append((name, e))
     raise _error(errors, probe_on_error)
 
 
