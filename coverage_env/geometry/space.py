@@ -205,6 +205,10 @@ class GridSpace:
             self.min_cost = float(finite.min())
             self.max_cost = float(finite.max())
         self._build_kernel_layout()
+        # kernel slot of each stencil offset (di, dj) in [-2, 2]^2, and the slot directions
+        self._slot_of = np.full((5, 5), -1, dtype=np.int64)
+        self._slot_of[self.offsets[:, 0] + 2, self.offsets[:, 1] + 2] = np.arange(len(self.offsets))
+        self._slot_vectors = np.vstack([self.offsets * self.spacing, [1.0, 0.0]])
         self._scratch: dict = {}
 
     # ------------------------------------------------------------------ constructors
@@ -522,9 +526,9 @@ class GridSpace:
         p = self.wrap(p)
         rel = (p - self.lower) / self.spacing
         ij = np.floor(rel).astype(np.int64)
-        # points exactly on the upper boundary belong to the last cell
+        # points on the upper boundary belong to the last cell
         for ax in range(2):
-            on_edge = (ij[:, ax] == self.shape[ax]) & np.isclose(p[:, ax], self.upper[ax])
+            on_edge = (ij[:, ax] == self.shape[ax]) & (p[:, ax] <= self.upper[ax] * (1 + 1e-12))
             ij[on_edge, ax] = self.shape[ax] - 1
         outside = np.any((ij < 0) | (ij >= np.array(self.shape)), axis=1)
         if np.any(outside):

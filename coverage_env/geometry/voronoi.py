@@ -101,6 +101,11 @@ def validate_sites(space: GridSpace, sites, name: str = "sites") -> np.ndarray:
         For a wrong shape, non-finite coordinates, a point outside the chart or on an
         obstacle, or two robots at the same point.
     """
+    return _validate(space, sites, name)[0]
+
+
+def _validate(space: GridSpace, sites, name: str = "sites") -> tuple[np.ndarray, np.ndarray]:
+    """:func:`validate_sites`, also returning the vertex of each site's cell."""
     p = np.asarray(sites, dtype=float)
     if p.ndim == 1 and p.shape == (2,):
         p = p[None]
@@ -115,75 +120,53 @@ def validate_sites(space: GridSpace, sites, name: str = "sites") -> np.ndarray:
         bad = int(np.flatnonzero(v < 0)[0])
         raise ValueError(f"{name}[{bad}] = {p[bad].tolist()} lies on an obstacle (a cell that is not free)")
     if p.shape[0] > 1:
-        _, first, counts = np.unique(p, axis=0, return_index=True, return_counts=True)
-        if np.any(counts > 1):
-            dup = p[first[np.flatnonzero(counts > 1)[0]]]
+        order = np.lexsort((p[:, 1], p[:, 0]))
+        same = np.all(p[order[1:]] == p[order[:-1]], axis=1)
+        if same.any():
+            dup = p[order[np.flatnonzero(same)[0]]]
             raise ValueError(f"duplicate {name}: two robots at {dup.tolist()}")
-    return p
+    return p, v
 
 
 _MODES = {"first_edge": False, "path_average": True}
 
 
-def _pad_slots(vec: np.ndarray, n: int) -> np.ndarray:
-    """Edge vectors for every kernel slot (the extra slot is (1, 0) where a chart has none)."""
-    if vec.shape[0] < n:
-        vec = np.vstack([vec, np.tile([1.0, 0.0], (n - vec.shape[0], 1))])
-    unused = ~np.any(vec != 0, axis=1)
-    if unused.any():
-        vec = vec.copy()
-        vec[unused] = (1.0, 0.0)
-    return vec
-
-
 def _seeds(space: GridSpace, sites: np.ndarray, site_v: np.ndarray, g_site: np.ndarray):
-    """Seed labels: for each robot, its cell's vertex and the surrounding 2 x 2 stencil."""
-    rel = (sites - space.lower) / space.spacing
-    frac = rel - np.floor(rel)
-    # neighbour slot of the stencil: step +1 where the point sits in the upper half of its cell
-    si = np.where(frac[:, 0] >= 0.5, 1, -1)
-    sj = np.where(frac[:, 1] >= 0.5, 1, -1)
-    offs = [tuple(o) for o in space.offsets.tolist()]
+    """Seed labels: for each robot, its cell's vertex and the surrounding 2 x 2 stencil.
+
+    Each seed starts at the metric length of the straight segment from the robot (metric
+    at the segment's midpoint), so distances vary continuously with the robot's position.
+    Returns flat arrays over the valid seeds: vertex, robot, initial distance, the
+    direction of the seed itself and the metric-unit direction of each edge slot out of it.
+    """
+    n = sites.shape[0]
     K = len(space.offsets)
-    sv, sk, sd, sself, sedge = [], [], [], [], []
-    for k in range(sites.shape[0]):
-        v0 = int(site_v[k])
-        cand = [v0]
-        for di, dj in ((int(si[k]), 0), (0, int(sj[k])), (int(si[k]), int(sj[k]))):
-            col = offs.index((di, dj))
-            w = int(space.neighbors[v0, col])  # edge exists => no corner is cut
-            if w >= 0:
-                cand.append(w)
-        evec = _pad_slots(space.edge_vectors(v0), K + 1)
-        g = g_site[k]
-        enorm = np.sqrt(np.einsum("ki,ij,kj->k", evec, g, evec))
-        unit_edges = evec / enorm[:, None]
-        for w in cand:
-            delta = space.chart_delta(sites[k], space.coords[w])
-            mid = sites[k] + 0.5 * delta
-            gm = space.metric(mid) if w != v0 else g
-            d0 = float(np.sqrt(delta @ gm @ delta))
-            if d0 > 0:
-                self_dir = delta / np.sqrt(delta @ g @ delta)
-            else:
-                self_dir = np.zeros(2)
-            sv.append(w)
-            sk.append(k)
-            sd.append(d0)
-            sself.append(self_dir)
-            if w == v0:
-                sedge.append(unit_edges)
-            else:
-                ev = _pad_slots(space.edge_vectors(w), K + 1)
-                en = np.sqrt(np.einsum("ki,ij,kj->k", ev, g, ev))
-                sedge.append(ev / en[:, None])
-    return (
-        np.asarray(sv, dtype=np.int64),
-        np.asarray(sk, dtype=np.int64),
-        np.asarray(sd, dtype=float),
-        np.asarray(sself, dtype=float).reshape(-1, 2),
-        np.asarray(sedge, dtype=float).reshape(-1, K + 1, 2),
-    )
+    rel = (sites - space.lower) / space.spacing
+    up = (rel - np.floor(rel)) >= 0.5
+    si = np.where(up[:, 0], 1, -1)
+    sj = np.where(up[:, 1], 1, -1)
+    z = np.zeros(n, dtype=np.int64)
+    di = np.stack([z, si, z, si], axis=1)
+    dj = np.stack([z, z, sj, sj], axis=1)
+    slot = space._slot_of[di + 2, dj + 2]  # (n, 4); -1 for (0, 0)
+    v0 = np.asarray(site_v, dtype=np.int64)[:, None]
+    w = np.where(slot >= 0, space.neighbors[v0, np.maximum(slot, 0)], v0)  # edge exists => no corner cut
+    valid = w >= 0
+    robot = np.broadcast_to(np.arange(n)[:, None], w.shape)[valid]
+    w = w[valid]
+    delta = space.chart_delta(sites[robot], space.coords[w])
+    gm = space.metric(sites[robot] + 0.5 * delta)
+    d0 = np.sqrt(np.einsum("mi,mij,mj->m", delta, gm, delta))
+    gs = g_site[robot]
+    dn = np.sqrt(np.einsum("mi,mij,mj->m", delta, gs, delta))
+    self_dir = np.divide(delta, dn[:, None], out=np.zeros_like(delta), where=dn[:, None] > 0)
+    evec = np.broadcast_to(space._slot_vectors, (w.shape[0], K + 1, 2)).copy()
+    if space._extra_direction is not None:
+        xd = space._extra_direction[w]
+        has = np.any(xd != 0, axis=1)
+        evec[has, K] = xd[has]
+    en = np.sqrt(np.einsum("mki,mij,mkj->mk", evec, gs, evec))
+    return w, robot.astype(np.int64), d0, self_dir, evec / en[..., None]
 
 
 def _scratch(space: GridSpace, nbuckets: int) -> dict:
@@ -255,7 +238,7 @@ def geodesic_voronoi(
     >>> bool((t.owner == 1).sum() > (t.owner == 0).sum())   # the larger sensor wins more
     True
     """
-    p = validate_sites(space, sites)
+    p, site_v = _validate(space, sites)
     n = p.shape[0]
     if offsets is None:
         c = np.zeros(n)
@@ -268,7 +251,6 @@ def geodesic_voronoi(
     mode = space.direction if direction is None else direction
     if mode not in _MODES:
         raise ValueError(f"direction must be one of {sorted(_MODES)}, got {mode!r}")
-    site_v = space.nearest_vertex(p)
     g_site = space.metric(p)
     sv, sk, sd, sself, sedge = _seeds(space, p, site_v, g_site)
     width = space.min_cost * (1.0 - 1e-9)
