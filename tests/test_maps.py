@@ -312,14 +312,19 @@ def test_real_maps_load(name: str) -> None:
     m = load_map(folder)
     shape, res = REAL[name]
     assert m.shape == shape and m.resolution == pytest.approx(res)
-    main = m.largest_component(exclude_border=(name == "levine"))
-    assert main.n_free > 0.2 * m.n_free or name == "levine"
+    main = m.largest_component()
+    assert main.n_free > 0.2 * m.n_free
     if name == "willow":
         assert 100_000 <= main.n_free <= 115_000    # README: about 109,000
     if name == "levine":
-        # the drawn-free outside dominates; the building is the largest inner component
-        assert m.largest_component().n_free > 10 * main.n_free
-        assert 20_000 < main.n_free < 200_000
+        # the light-grey outside (216) counts as free under the default thresholds and joins
+        # the white corridors; a lower free_thresh keeps the corridors only, as one component
+        assert main.n_free > 4_000_000
+        corridors = load_map(folder, free_thresh=0.1)
+        assert 50_000 < corridors.n_free < 60_000
+        assert corridors.largest_component().n_free == corridors.n_free
+        inner = m.largest_component(exclude_border=True)       # the courtyard the loop encloses
+        assert inner.n_free < main.n_free and not (inner.free & corridors.free).any()
     if name == "stata":
         assert m.origin[2] == pytest.approx(3.14)
         ix, iy = np.argwhere(main.free)[0]

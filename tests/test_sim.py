@@ -374,7 +374,8 @@ def test_spawned_sim_is_at_rest_and_stable(office) -> None:
 
 
 # ----------------------------------------------------------------------------- real maps
-REAL = {"willow": {}, "intel": {}, "levine": {"exclude_border": True}, "stata": {}}
+# Levine's outside is light grey (free under the default free_thresh) and joins the corridors.
+REAL = {"willow": {}, "intel": {}, "levine": {"free_thresh": 0.1}, "stata": {}}
 
 
 @pytest.mark.parametrize("name", sorted(REAL))
@@ -382,8 +383,8 @@ def test_real_maps_build_and_step(name: str, in_tmp) -> None:
     folder = SHARED_MAPS / name
     if not folder.is_dir():
         pytest.skip(f"{folder} not present")
-    occ = load_map(folder)
-    cfg = SceneConfig(wall_cell_size=0.2 if occ.resolution < 0.2 else None, **REAL[name])
+    occ = load_map(folder, **REAL[name])
+    cfg = SceneConfig(wall_cell_size=0.2 if occ.resolution < 0.2 else None)
     sim = MultiRobotSim(occ, n_robots=4, seed=0, config=cfg)
     assert 0 < sim.scene.walls.n_boxes < 5000
     rng = np.random.default_rng(0)

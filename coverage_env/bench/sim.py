@@ -29,13 +29,17 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["main", "run", "WILLOW_CONFIG", "shared_maps_dir"]
+__all__ = ["main", "run", "WILLOW_CONFIG", "MAP_OPTIONS", "shared_maps_dir"]
 
 #: Scene settings used for Willow: walls pooled to a 0.2 m grid (full resolution has ~4,500
 #: boxes and costs ~10 ms per control step; see the printed fidelity cost).
 WILLOW_CONFIG = {"wall_cell_size": 0.2}
 
-_REAL = {"willow": {}, "intel": {}, "levine": {"exclude_border": True}, "stata": {}}
+#: Per-map loading options. Levine draws its outside light grey (216: p = 0.153, free under
+#: map_server's default free_thresh = 0.196) and its corridors, which open onto it, white:
+#: a lower free_thresh keeps the corridors only.
+MAP_OPTIONS = {"willow": {}, "intel": {}, "levine": {"free_thresh": 0.1}, "stata": {}}
+_REAL = MAP_OPTIONS
 
 
 def shared_maps_dir() -> Path:
@@ -114,7 +118,7 @@ def run(quick: bool = False, render: bool = True, maps: list[str] | None = None,
             if not folder.is_dir():
                 out(f"  {name:<8} skipped ({folder} absent)")
                 continue
-            occ, kw = load_map(folder), _REAL[name]
+            occ, kw = load_map(folder, **_REAL[name]), {}
         else:
             occ, kw = load_map(name), {}
         variants = [("full", {})]

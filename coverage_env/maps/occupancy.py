@@ -329,7 +329,8 @@ def largest_component(free: np.ndarray, exclude_border: bool = False) -> np.ndar
     free : numpy.ndarray of bool
     exclude_border : bool
         Ignore components that touch the edge of the grid. Use it for maps whose *outside*
-        is drawn free (Levine Hall: the white exterior is by far the largest component).
+        is drawn free and is closed off from the inside (the outside is then by far the
+        largest component).
         Do not use it for SLAM maps whose interior leaks to the edge through windows
         (Willow Garage, Stata).
 
@@ -375,7 +376,8 @@ def builtin_maps() -> list[str]:
 
 
 def load_map(name_or_path: str | Path, *, keep_largest: bool = False,
-             exclude_border: bool = False, cell_size: float | None = None, min_free_fraction: float = 0.5) -> OccupancyMap:
+             exclude_border: bool = False, cell_size: float | None = None,
+             min_free_fraction: float = 0.5, **overrides: Any) -> OccupancyMap:
     """Load a built-in map by name, a ``map_server`` YAML file, or a folder holding one.
 
     Parameters
@@ -388,12 +390,15 @@ def load_map(name_or_path: str | Path, *, keep_largest: bool = False,
         resolution before any resampling.
     exclude_border : bool
         With ``keep_largest``: ignore components touching the grid's edge (for maps whose
-        outside is drawn free, such as Levine Hall).
+        outside is drawn free and closed off from the inside).
     cell_size : float, optional
         If given, resample to this planning cell size (metres), see
         :meth:`OccupancyMap.resample`.
     min_free_fraction : float
         Passed to :meth:`OccupancyMap.resample`.
+    **overrides
+        ``negate``, ``occupied_thresh``, ``free_thresh``: replace the YAML's values (see
+        :func:`read_map_server`).
 
     Returns
     -------
@@ -416,7 +421,7 @@ def load_map(name_or_path: str | Path, *, keep_largest: bool = False,
     (142, 167)
     """
     path = _resolve(name_or_path)
-    m = read_map_server(path)
+    m = read_map_server(path, **overrides)
     if keep_largest:
         m = m.largest_component(exclude_border=exclude_border)
         if not m.free.any():
@@ -458,7 +463,9 @@ def _num(meta: dict, key: str, path: Path) -> float:
     return v
 
 
-def read_map_server(yaml_path: str | Path) -> OccupancyMap:
+def read_map_server(yaml_path: str | Path, *, negate: int | None = None,
+                    occupied_thresh: float | None = None,
+                    free_thresh: float | None = None) -> OccupancyMap:
     """Read a ROS ``map_server`` map (YAML naming a PGM/PNG image).
 
     Semantics follow ``map_server``: with ``negate: 0`` a pixel's occupancy probability is
@@ -470,6 +477,11 @@ def read_map_server(yaml_path: str | Path) -> OccupancyMap:
     Parameters
     ----------
     yaml_path : str or pathlib.Path
+    negate, occupied_thresh, free_thresh : optional
+        Replace the YAML's values. Useful where a map draws its outside in a light grey
+        that ``map_server``'s default ``free_thresh`` counts as free: Levine Hall's corridors
+        are white (255) and its outside grey (216, p = 0.153), so ``free_thresh=0.1`` keeps
+        only the corridors.
 
     Returns
     -------
@@ -508,6 +520,10 @@ def read_map_server(yaml_path: str | Path) -> OccupancyMap:
         if key not in meta:
             raise ValueError(f"{path}: missing required field {key!r}")
     meta = {**_DEFAULTS, **meta}
+    for key, val in (("negate", negate), ("occupied_thresh", occupied_thresh),
+                     ("free_thresh", free_thresh)):
+        if val is not None:
+            meta[key] = val
 
     image = meta["image"]
     if not isinstance(image, str) or not image:

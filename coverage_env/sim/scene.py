@@ -10,8 +10,8 @@ The scene holds
 * ``n`` copies of the diffbot robot (``assets/robots/diffbot/diffbot.xml``) attached with the
   prefixes ``robot_0/``, ``robot_1/``, ... at the given world poses; each robot's top-down
   marker is scaled to the map so robots stay visible in whole-map views;
-* a top-down orthographic camera ``topdown`` over the whole map, and a chase camera
-  ``robot_{i}/chase`` per robot.
+* a top-down orthographic camera ``topdown`` framing the reachable floor (square images show
+  all of it), and a chase camera ``robot_{i}/chase`` per robot.
 
 Physics options follow what was measured to be stable on this model: ``implicitfast``,
 timestep 0.005 s, velocity actuators with a force limit, frictionless casters.
@@ -83,13 +83,13 @@ class SceneConfig:
         Fill unreachable free pockets before building walls.
     exclude_border : bool
         Ignore free components touching the map's edge when choosing the largest
-        (maps whose outside is drawn free, e.g. Levine Hall).
+        (maps whose outside is drawn free and closed off from the inside).
     wall_opening, wall_closing : int
         Morphological simplification radii in cells
         (see :func:`coverage_env.sim.walls.simplify_obstacles`).
     marker_scale : float, optional
         Radius (m) of each robot's top-down marker disc; default ``max(0.17, L / 70)`` with
-        ``L`` the longer side of the map.
+        ``L`` the side of the top-down view (the reachable floor's longer side).
     offscreen_size : int
         Off-screen framebuffer width and height (pixels) for rendering.
     robot_xml : pathlib.Path, optional
@@ -337,14 +337,20 @@ def build_scene(occ: OccupancyMap, poses: Sequence[Sequence[float]],
                         quat=list(wall_quat), material="wall", group=GROUP_WALLS,
                         friction=[0.4, 0.005, 0.0001], contype=1, conaffinity=1)
 
-    # Top-down orthographic camera: fovy is the visible height in metres.
-    span = 1.04 * max(w_m, h_m)
-    wb.add_camera(name="topdown", pos=[float(cx), float(cy), H + 20.0],
+    # Top-down orthographic camera (fovy = visible height in metres) framing the reachable
+    # floor plus a margin, not the whole grid (Levine's building is a small part of its map).
+    cells = np.argwhere(wall_map.free)
+    lo_c, hi_c = cells.min(axis=0), cells.max(axis=0) + 1
+    margin = 0.5
+    lo_m = np.maximum(lo_c * res - margin, 0.0)
+    hi_m = np.minimum(hi_c * res + margin, [w_m, h_m])
+    tx, ty = occ.local_to_world(0.5 * (lo_m + hi_m))
+    span = 1.04 * float(max(hi_m - lo_m))
+    wb.add_camera(name="topdown", pos=[float(tx), float(ty), H + 20.0],
                   quat=list(yaw_quat(yaw0)), proj=mujoco.mjtProjection.mjPROJ_ORTHOGRAPHIC,
                   fovy=float(span))
 
-    longest = max(w_m, h_m)
-    marker_r = config.marker_scale if config.marker_scale else max(0.17, longest / 70.0)
+    marker_r = config.marker_scale if config.marker_scale else max(0.17, span / 70.0)
     xml = Path(config.robot_xml) if config.robot_xml else robot_xml_path()
     for i, ((x, y, yaw), cfg) in enumerate(zip(poses, cfgs)):
         child = _robot_spec(xml, i, cfg, marker_r, H + 0.05)

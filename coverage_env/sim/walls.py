@@ -1,10 +1,13 @@
 """Turn an occupancy grid into few axis-aligned wall boxes.
 
 A 284 x 333 office has ~8,000 occupied cells; one MuJoCo geom per cell would make collision
-detection and ray casting slow. :func:`merge_boxes` covers the *required* cells (obstacle cells
-that touch free space) with greedy maximal rectangles that may also cover any other obstacle
-cell but never a free cell, so the free space the robots see is exactly the grid's free space.
-Boxes may overlap (static geoms never collide with each other, so overlap is free).
+detection and ray casting slow. :func:`merge_boxes` covers the *required* cells with greedy
+maximal rectangles (seeded in scan order; of the two maximal rectangles through a seed, the
+one covering more uncovered required cells wins) that may cover any obstacle cell but never a
+free cell, so the free space the robots see is exactly the grid's free space. Boxes may
+overlap (static geoms never collide with each other, so overlap costs nothing).
+:func:`wall_boxes` requires every obstacle cell (solid walls in renders); ``merge_boxes``
+alone defaults to the obstacle cells touching free space.
 
 Real SLAM maps have ragged boundaries and specks of noise; :func:`simplify_obstacles` offers
 the usual simplifications (drop unreachable free pockets, a morphological opening/closing,
@@ -272,8 +275,8 @@ def wall_boxes(occ: OccupancyMap, *, cell_size: float | None = None, min_free_fr
         Cell rectangles ``(i0, j0, i1, j1)`` on ``wall_map``'s grid; indices may reach one cell
         outside the grid (-1 or n) where free space touches the grid's edge.
     wall_map : OccupancyMap
-        The grid the boxes were built on; ``wall_map.free`` is the floor the robots can reach
-        (exactly the cells not covered by a box, restricted to the kept component).
+        The grid the boxes were built on; ``wall_map.free`` is the floor the robots can reach:
+        exactly the cells no box covers.
     report : WallReport
 
     Examples
@@ -294,8 +297,11 @@ def wall_boxes(occ: OccupancyMap, *, cell_size: float | None = None, min_free_fr
     if not free.any():
         raise ValueError(f"map {occ.name!r}: no free cell left after simplification")
     # Pad with one ring of obstacle so free cells on the grid's edge are fenced in too; box
-    # indices are shifted back, so a fence box may start at index -1.
-    boxes = merge_boxes(np.pad(~free, 1, constant_values=True)) - 1
+    # indices are shifted back, so a fence box may start at index -1. Every obstacle cell is
+    # covered (not only those touching free space): ~1-2% more boxes on SLAM maps, and the
+    # walls look solid from above instead of showing floor through unreachable pockets.
+    solid = np.pad(~free, 1, constant_values=True)
+    boxes = merge_boxes(solid, required=solid) - 1
     wall_map = grid.with_free(free)
 
     # Fidelity against the source map at its own resolution.
