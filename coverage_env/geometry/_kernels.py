@@ -48,20 +48,42 @@ __all__ = ["power_voronoi_sweep"]
 _TWO64 = 18446744073709551616.0  # 2**64
 
 
-# per-vertex record: settled owner's distance, pending label's distance, owner, pending robot
+# per-vertex record, one 64-byte cache line: settled owner's distance, pending label's
+# distance, owner, pending robot, then the pending label's path-average accumulators:
+# count, summed direction (x, y), count exponent
 _OD, _SD, _OW, _SK = 0, 1, 2, 3
-# path-average accumulators of the pending label: count, summed direction (x, y), exponent
-_AC, _AX, _AY, _AE = 0, 1, 2, 3
+_AC, _AX, _AY, _AE = 4, 5, 6, 7
 # label record: ld distance; li vertex, robot, first-edge code; la count, exponent, direction.
 # The first-edge code indexes ``dirs``: ``s * (K + 1) + j`` for slot j out of seed s, then
 # ``S * (K + 1) + s`` for seed s itself (a root label).
 _LV, _LK, _LF = 0, 1, 2
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
+def _accumulate(vs, w, cc, ce, csx, csy):
+    """Add a shortest path's count and direction to w's pending label (aligning exponents)."""
+    se = vs[w, _AE]
+    if ce == se:
+        vs[w, _AC] += cc
+        vs[w, _AX] += csx
+        vs[w, _AY] += csy
+    elif ce > se:
+        f = math.ldexp(1.0, np.int64(se - ce))
+        vs[w, _AC] = vs[w, _AC] * f + cc
+        vs[w, _AX] = vs[w, _AX] * f + csx
+        vs[w, _AY] = vs[w, _AY] * f + csy
+        vs[w, _AE] = ce
+    else:
+        f = math.ldexp(1.0, np.int64(ce - se))
+        vs[w, _AC] += cc * f
+        vs[w, _AX] += csx * f
+        vs[w, _AY] += csy * f
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def power_voronoi_sweep(
     remap,  # (Np,) int32 padded index -> padded index of the vertex there, -1 = none
-    emask,  # (Np,) int64 bit j: edge slot j exists (bit K: the extra edge)
+    emask,  # (Np,) int32 bit j: edge slot j exists (bit K: the extra edge)
     poff,  # (K,) int64 padded-index offset of each slot
     crow,  # (Np,) int32 row of ctab for each vertex
     ctab,  # (R, K) float64 edge costs
@@ -72,12 +94,12 @@ def power_voronoi_sweep(
     seed_d,  # (S,) float64 initial distance
     dirs,  # (S * (K + 1) + S, 2) float64 first-edge directions, then seed directions
     offsets,  # (n,) float64 power offsets c_k
+    power,  # bool: offsets differ (per-robot labels needed); else the one-test fast path
     average,  # bool: path-count-averaged directions
     width,  # float64 bucket width (<= min edge cost)
     nbuckets,  # int64, a power of two
     pidx,  # (N,) int64 padded index of each vertex (output order)
-    vs,  # scratch (Np, 4) float64
-    av,  # scratch (Np, 4) float64
+    vs,  # scratch (Np, 8) float64 per-vertex records
     pdir,  # scratch (Np, 2) float64
     ld,  # scratch (capacity,) float64 label distance
     li,  # scratch (capacity, 3) int32 label vertex, robot, first-edge code
@@ -103,6 +125,7 @@ def power_voronoi_sweep(
     for i in range(pidx.shape[0]):
         v = pidx[i]
         vs[v, _OD] = np.inf
+        vs[v, _SD] = np.inf
         vs[v, _SK] = -1.0
         vs[v, _OW] = -1.0
     for b in range(nbuckets):
@@ -149,10 +172,10 @@ def power_voronoi_sweep(
             vs[w, _SK] = kf
             vs[w, _SD] = nd
             if average:
-                av[w, _AC] = 1.0
-                av[w, _AX] = dirs[root0 + s, 0]
-                av[w, _AY] = dirs[root0 + s, 1]
-                av[w, _AE] = 0.0
+                vs[w, _AC] = 1.0
+                vs[w, _AX] = dirs[root0 + s, 0]
+                vs[w, _AY] = dirs[root0 + s, 1]
+                vs[w, _AE] = 0.0
 
     pops = 0
     while live > 0:
@@ -174,10 +197,10 @@ def power_voronoi_sweep(
             root = code - root0
             if average:
                 if vs[v, _SK] == kf and vs[v, _SD] == d:
-                    c = av[v, _AC]
-                    e = av[v, _AE]
-                    sx = av[v, _AX]
-                    sy = av[v, _AY]
+                    c = vs[v, _AC]
+                    e = vs[v, _AE]
+                    sx = vs[v, _AX]
+                    sy = vs[v, _AY]
                 else:
                     c = la[node, _AC]
                     e = la[node, _AE]
@@ -212,7 +235,7 @@ def power_voronoi_sweep(
                 sx *= 1.0 / _TWO64
                 sy *= 1.0 / _TWO64
                 e += 64.0
-            m = emask[v]
+            m = np.int64(emask[v])
             row = crow[v]
             for j in range(n_loop):
                 if not (m >> j) & 1:
@@ -223,17 +246,7 @@ def power_voronoi_sweep(
                 else:
                     w = np.int64(xdst[v])
                     nd = d + xcost[v]
-                ow = vs[w, _OW]
-                if ow >= 0:
-                    wd = vs[w, _OD]
-                    if wd <= nd:
-                        if ow == kf:
-                            continue
-                        op = wd * wd + offsets[np.int64(ow)]
-                        npw = nd * nd + ck
-                        if op < npw or (op == npw and ow <= kf):
-                            continue
-                if root >= 0:
+                if root >= 0:  # the first edge out of a seed
                     ccode = root * n_slots + j
                     cc = 1.0
                     ce = 0.0
@@ -245,38 +258,45 @@ def power_voronoi_sweep(
                     ce = e
                     csx = sx
                     csy = sy
-                sk = vs[w, _SK]
                 replace = True
-                if sk == kf:
+                if not power:
+                    # equal offsets: power order is distance order, so one test prunes
                     sd = vs[w, _SD]
-                    if average and abs(nd - sd) <= tol * nd:
-                        # another shortest path into w's pending label: accumulate
-                        se = av[w, _AE]
-                        if ce == se:
-                            av[w, _AC] += cc
-                            av[w, _AX] += csx
-                            av[w, _AY] += csy
-                        elif ce > se:
-                            f = math.ldexp(1.0, np.int64(se - ce))
-                            av[w, _AC] = av[w, _AC] * f + cc
-                            av[w, _AX] = av[w, _AX] * f + csx
-                            av[w, _AY] = av[w, _AY] * f + csy
-                            av[w, _AE] = ce
-                        else:
-                            f = math.ldexp(1.0, np.int64(ce - se))
-                            av[w, _AC] += cc * f
-                            av[w, _AX] += csx * f
-                            av[w, _AY] += csy * f
+                    slack = tol * nd
+                    if nd > sd + slack:
                         continue
-                    if sd <= nd:
-                        continue
-                elif sk >= 0:
-                    sd = vs[w, _SD]
-                    sp = sd * sd + offsets[np.int64(sk)]
-                    npw = nd * nd + ck
-                    if sd <= nd and (sp < npw or (sp == npw and sk <= kf)):
-                        continue
-                    replace = nd <= sd and (npw < sp or (npw == sp and kf < sk))
+                    if nd >= sd - slack:  # a tie with the pending label
+                        if average and vs[w, _SK] == kf and vs[w, _OW] < 0:
+                            _accumulate(vs, w, cc, ce, csx, csy)
+                            continue
+                        if not kf < vs[w, _SK]:
+                            continue  # the pending label keeps it (lowest index wins ties)
+                else:
+                    ow = vs[w, _OW]
+                    if ow >= 0:
+                        wd = vs[w, _OD]
+                        if wd <= nd:
+                            if ow == kf:
+                                continue
+                            op = wd * wd + offsets[np.int64(ow)]
+                            npw = nd * nd + ck
+                            if op < npw or (op == npw and ow <= kf):
+                                continue
+                    sk = vs[w, _SK]
+                    if sk == kf:
+                        sd = vs[w, _SD]
+                        if average and abs(nd - sd) <= tol * nd:
+                            _accumulate(vs, w, cc, ce, csx, csy)
+                            continue
+                        if sd <= nd + tol * nd:
+                            continue  # no shorter (rounding-level differences are ties)
+                    elif sk >= 0:
+                        sd = vs[w, _SD]
+                        sp = sd * sd + offsets[np.int64(sk)]
+                        npw = nd * nd + ck
+                        if sd <= nd and (sp < npw or (sp == npw and sk <= kf)):
+                            continue
+                        replace = nd <= sd and (npw < sp or (npw == sp and kf < sk))
                 if free_head >= 0:
                     nn = free_head
                     free_head = pnext[nn]
@@ -302,10 +322,10 @@ def power_voronoi_sweep(
                     vs[w, _SK] = kf
                     vs[w, _SD] = nd
                     if average:
-                        av[w, _AC] = cc
-                        av[w, _AX] = csx
-                        av[w, _AY] = csy
-                        av[w, _AE] = ce
+                        vs[w, _AC] = cc
+                        vs[w, _AX] = csx
+                        vs[w, _AY] = csy
+                        vs[w, _AE] = ce
     for i in range(pidx.shape[0]):
         v = pidx[i]
         o = vs[v, _OW]

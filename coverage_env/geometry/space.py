@@ -713,7 +713,7 @@ class GridSpace:
             xdst[pidx[has_x]] = pidx[self.neighbors[has_x, K]]
             xcost[pidx[has_x]] = self.costs[has_x, K]
         emask[pidx] = bits
-        emask = emask.astype(np.int64)  # int64: unsigned shifts make numba promote to float
+        emask = emask.astype(np.int32)  # signed: unsigned shifts make numba promote to float
         self._emask, self._xdst, self._xcost = emask, xdst, xcost
         # deduplicated cost rows (missing edges are masked off, so store them as 0)
         table = np.where(exists, self.costs[:, :K], 0.0)

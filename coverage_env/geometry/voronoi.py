@@ -179,7 +179,7 @@ def _scratch(space: GridSpace, nbuckets: int) -> dict:
         n_pad = space._n_pad
         cap = 2 * space.n_vertices + 64
         sc.update(
-            vs=np.empty((n_pad, 4)), av=np.empty((n_pad, 4)), pdir=np.empty((n_pad, 2)),
+            vs=np.empty((n_pad, 8)), pdir=np.empty((n_pad, 2)),
             ld=np.empty(cap), li=np.empty((cap, 3), dtype=np.int32), la=np.empty((cap, 4)),
             pnext=np.empty(cap, dtype=np.int32),
             head=np.empty(0, dtype=np.int32),
@@ -266,8 +266,8 @@ def geodesic_voronoi(
             space._remap, space._emask, space._poff, space._crow, space._ctab,
             space._xdst, space._xcost, space._pidx[sv], sk, sd,
             np.concatenate([sedge.reshape(-1, 2), sself]), c,
-            _MODES[mode], width, nbuckets, space._pidx,
-            scratch["vs"], scratch["av"], scratch["pdir"], scratch["ld"], scratch["li"],
+            bool(np.any(c != c[0])), _MODES[mode], width, nbuckets, space._pidx,
+            scratch["vs"], scratch["pdir"], scratch["ld"], scratch["li"],
             scratch["la"], scratch["pnext"], scratch["head"], g_site, owner, dist, direc,
             coherence,
         )
