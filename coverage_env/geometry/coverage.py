@@ -18,9 +18,9 @@ Examples
 --------
 >>> import numpy as np
 >>> from coverage_env.geometry import GridSpace, geodesic_voronoi, coverage_functional
->>> space = GridSpace.plane(np.ones((50, 50), bool), cell_size=0.02)
+>>> space = GridSpace.plane(np.ones((100, 100), bool), cell_size=0.01, connectivity=16)
 >>> t = geodesic_voronoi(space, [[0.5, 0.5]])
->>> round(coverage_functional(space, t), 2)     # int |q - c|^2 over the unit square = 1/6
+>>> round(coverage_functional(space, t), 2)  # 1/6 = int |q - c|^2 (+2.6 % grid error)
 0.17
 """
 

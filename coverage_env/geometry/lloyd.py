@@ -25,8 +25,9 @@ Examples
 >>> res = lloyd(space, [[0.1, 0.1], [0.2, 0.15], [0.15, 0.3], [0.3, 0.2]])
 >>> bool(res.converged and res.H[-1] < res.H[0])
 True
->>> np.round(np.sort(res.positions[:, 0]), 1).tolist()    # the 2 x 2 centroidal grid
-[0.2, 0.2, 0.8, 0.8]
+>>> cvt = [0.25, 0.25, 0.75, 0.75]                     # the 2 x 2 centroidal grid
+>>> bool(np.abs(np.sort(res.positions[:, 0]) - cvt).max() < 0.02)
+True
 """
 
 from __future__ import annotations

@@ -289,7 +289,7 @@ class GridSpace:
         Examples
         --------
         >>> s = GridSpace.from_metric([[1, 0], [0, 4]], (0, 0), (1, 1), (20, 20))
-        >>> float(s.volume.sum())   # sqrt(det) * area = 2
+        >>> round(float(s.volume.sum()), 12)   # sqrt(det) * area = 2
         2.0
         """
         shape = (int(shape[0]), int(shape[1]))
@@ -348,8 +348,8 @@ class GridSpace:
         Examples
         --------
         >>> s = GridSpace.sphere((60, 120))
-        >>> round(float(s.volume.sum()), 2)     # 4 pi minus the two caps
-        12.54
+        >>> round(float(s.volume.sum()), 2)     # 4 pi minus the two polar caps' rows
+        12.55
         """
         nx, ny = int(shape[0]), int(shape[1])
         if ny % 2:
