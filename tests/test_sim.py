@@ -394,3 +394,29 @@ def test_real_maps_build_and_step(name: str, in_tmp) -> None:
     assert all(len(r) == 180 for r in sim.lidar().ranges)
     # the robots stay on the floor the physics was built from
     assert np.all(sim.map.is_free_world(sim.poses()[:, :2]))
+
+
+@settings(max_examples=50, deadline=None)
+@given(cmd=st.lists(st.tuples(st.floats(-3, 3), st.floats(-20, 20)), min_size=3, max_size=3))
+def test_set_commands_matches_wheel_speeds(lshape, cmd) -> None:
+    """The simulator's vectorised mapping agrees with the documented scalar one."""
+    cfgs = [RobotConfig(max_linear=0.4), RobotConfig(max_angular=1.0), RobotConfig()]
+    sim = _three_robots(lshape, cfgs)
+    ctrl = sim.set_commands(cmd)
+    for h, (v, w) in zip(sim.scene.robots, cmd):
+        ref = wheel_speeds(v, w, sim.scene.drive, h.config.max_linear, h.config.max_angular)
+        assert ctrl[list(h.actuators)] == pytest.approx(ref, abs=1e-9)
+    with pytest.raises(ValueError):
+        sim.set_commands([[np.nan, 0.0]] * 3)
+    with pytest.raises(ValueError):
+        sim.set_commands([[0.0, 0.0]] * 2)
+
+
+_SIM_CACHE: dict = {}
+
+
+def _three_robots(occ, cfgs):
+    key = id(occ)
+    if key not in _SIM_CACHE:
+        _SIM_CACHE[key] = MultiRobotSim(occ, poses=[(2, 1, 0), (5, 9, 0), (8, 1, 0)], robots=cfgs)
+    return _SIM_CACHE[key]

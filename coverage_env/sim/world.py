@@ -189,6 +189,8 @@ class MultiRobotSim:
         self._act = np.array([h.actuators for h in r])
         self._lidar_sites = np.array([h.lidar_site for h in r])
         self._bodies = np.array([h.body for h in r])
+        self._max_lin = np.array([h.config.max_linear for h in r])
+        self._max_ang = np.array([h.config.max_angular for h in r])
         self._lin_idx = self._qvel_adr[:, None] + np.arange(3)
         self._ang_idx = self._qvel_adr[:, None] + np.arange(3, 6)
         self._warn_view = self.data.warning.number  # views into mjData, updated in place
@@ -235,6 +237,7 @@ class MultiRobotSim:
             self.data.qpos[a + 3:a + 7] = yaw_quat(yaw)
         mujoco.mj_forward(self.model, self.data)
         self._warn0 = self._warn_view.copy()
+        self._warn_sum0 = int(self._warn0.sum())
         self.failure = None
         self.steps = 0
 
@@ -260,11 +263,18 @@ class MultiRobotSim:
         cmd = np.asarray(commands, dtype=float)
         if cmd.shape != (self.n_robots, 2):
             raise ValueError(f"commands must have shape ({self.n_robots}, 2), got {cmd.shape}")
-        drive = self.scene.drive
-        for h, (v, w) in zip(self.scene.robots, cmd):
-            wl, wr = wheel_speeds(float(v), float(w), drive, h.config.max_linear, h.config.max_angular)
-            self.data.ctrl[h.actuators[0]] = wl
-            self.data.ctrl[h.actuators[1]] = wr
+        if not np.isfinite(cmd).all():
+            raise ValueError(f"non-finite velocity command {cmd.tolist()}")
+        # Vectorised wheel_speeds(): clip to the robot's limits, then scale both wheels by one
+        # factor where a wheel would exceed the actuator limit (keeps the curvature).
+        d = self.scene.drive
+        v = np.clip(cmd[:, 0], -self._max_lin, self._max_lin)
+        w = np.clip(cmd[:, 1], -self._max_ang, self._max_ang)
+        half = 0.5 * d.track * w
+        wheels = np.column_stack([v - half, v + half]) / d.wheel_radius
+        peak = np.abs(wheels).max(axis=1)
+        scale = np.where(peak > d.max_wheel_speed, d.max_wheel_speed / np.maximum(peak, 1e-300), 1.0)
+        self.data.ctrl[self._act.ravel()] = (wheels * scale[:, None]).ravel()
         return self.data.ctrl.copy()
 
     def step(self, commands: np.ndarray | Sequence[Sequence[float]] | None = None) -> dict:
@@ -310,14 +320,16 @@ class MultiRobotSim:
 
     def _check_physics(self) -> tuple[str, int | None] | None:
         # Cached views into mjData: a few microseconds per physics step.
-        if (self._warn_view != self._warn0).any():
+        if self._warn_view.sum() != self._warn_sum0:
             num = self._warn_view
             k = int(np.flatnonzero(num != self._warn0)[0])
             info = int(self.data.warning.lastinfo[k])
             self._warn0 = num.copy()
+            self._warn_sum0 = int(num.sum())
             return (f"MuJoCo warning {_WARNING_NAMES[k]} (info {info})",
                     self._robot_of_dof(info) if "BADQ" in _WARNING_NAMES[k] else None)
-        if not (np.isfinite(self._qvel_view).all() and np.isfinite(self._qpos_view).all()):
+        # one reduction each: any NaN/inf (or an overflow to inf) makes the sum non-finite
+        if not (math.isfinite(self._qvel_view.sum()) and math.isfinite(self._qpos_view.sum())):
             bad = np.flatnonzero(~np.isfinite(self._qvel_view))
             return "non-finite state (qpos/qvel)", self._robot_of_dof(int(bad[0])) if len(bad) else None
         return None
