@@ -329,3 +329,10 @@ def test_real_maps_load(name: str) -> None:
         assert m.origin[2] == pytest.approx(3.14)
         ix, iy = np.argwhere(main.free)[0]
         assert tuple(m.world_to_cell(*m.cell_to_world(ix, iy))) == (ix, iy)
+
+
+def test_map_copies_the_callers_array() -> None:
+    f = np.ones((3, 3), bool)
+    m = OccupancyMap(f, 0.1)
+    f[0, 0] = False                               # the caller's array stays writable ...
+    assert m.free[0, 0]                           # ... and the map does not change with it

@@ -93,7 +93,7 @@ class OccupancyMap:
         free = np.asarray(self.free)
         if free.ndim != 2:
             raise ValueError(f"OccupancyMap.free must be 2-D, got shape {free.shape}")
-        free = np.ascontiguousarray(free, dtype=bool)
+        free = np.array(free, dtype=bool, order="C", copy=True)  # own copy: read-only below
         free.setflags(write=False)
         object.__setattr__(self, "free", free)
         res = float(self.resolution)
