@@ -420,3 +420,14 @@ def _three_robots(occ, cfgs):
     if key not in _SIM_CACHE:
         _SIM_CACHE[key] = MultiRobotSim(occ, poses=[(2, 1, 0), (5, 9, 0), (8, 1, 0)], robots=cfgs)
     return _SIM_CACHE[key]
+
+
+def test_sim_benchmark_runs(capsys) -> None:
+    """The benchmark's entry point runs and reports (numbers are printed, not asserted)."""
+    from coverage_env.bench.sim import main
+
+    res = main(["--quick", "--no-render", "--maps", "lshape"])
+    out = capsys.readouterr().out
+    assert "control step" in out and "rays/s" in out
+    assert res["office"]["wall_boxes"] == 36 and res["office"]["control_step_ms"] > 0
+    assert res["walls"]["lshape/full"].n_boxes == 6
