@@ -717,11 +717,24 @@ class GridSpace:
         self._emask, self._xdst, self._xcost = emask, xdst, xcost
         # deduplicated cost rows (missing edges are masked off, so store them as 0)
         table = np.where(exists, self.costs[:, :K], 0.0)
-        ctab, inverse = np.unique(table, axis=0, return_inverse=True)
+        ctab, inverse = _unique_rows(table)
         crow = np.zeros(n_pad, dtype=np.int32)
         crow[pidx] = inverse.reshape(-1).astype(np.int32)
         self._ctab, self._crow = np.ascontiguousarray(ctab), crow
         self._n_pad = n_pad
+
+
+def _unique_rows(table: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.unique(table, axis=0, return_inverse=True)``, fast: unique 1-D hashes of the
+    rows, verified (with the exact but slow row sort as the fallback on a collision)."""
+    key = table @ np.random.default_rng(0).uniform(1.0, 2.0, table.shape[1])
+    _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    rows = table[first]
+    if np.array_equal(rows[inverse], table):
+        return rows, inverse
+    rows, inverse = np.unique(table, axis=0, return_inverse=True)
+    return rows, inverse.reshape(-1)
 
 
 def _constant_metric(const: np.ndarray) -> MetricFunction:
