@@ -48,6 +48,16 @@ def test_default_backend_is_egl_unless_user_chose() -> None:
     assert out == "glfw"                                   # the user's choice is kept
 
 
+def test_osmesa_chosen_when_egl_missing() -> None:
+    code = ("import ctypes.util as u; u.find_library = lambda n: None if n == 'EGL' else 'lib' + n;"
+            "import coverage_env.sim, os;"
+            "print(os.environ.get('MUJOCO_GL'), os.environ.get('PYOPENGL_PLATFORM'))")
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         cwd=Path(__file__).resolve().parents[1], check=True).stdout.strip()
+    assert out == "osmesa osmesa"
+
+
 def test_backend_failure_gives_clear_error(monkeypatch) -> None:
     import mujoco
 
