@@ -49,13 +49,25 @@ def test_default_backend_is_egl_unless_user_chose() -> None:
 
 
 def test_osmesa_chosen_when_egl_missing() -> None:
+    # Load the selector module alone (importing mujoco with a faked libOSMesa would fail).
+    gl_py = Path(__file__).resolve().parents[1] / "coverage_env" / "sim" / "_gl.py"
     code = ("import ctypes.util as u; u.find_library = lambda n: None if n == 'EGL' else 'lib' + n;"
-            "import coverage_env.sim, os;"
+            "import importlib.util as iu, os;"
+            f"s = iu.spec_from_file_location('_gl', {str(gl_py)!r}); iu.module_from_spec(s);"
+            "s.loader.exec_module(iu.module_from_spec(s));"
             "print(os.environ.get('MUJOCO_GL'), os.environ.get('PYOPENGL_PLATFORM'))")
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                          cwd=Path(__file__).resolve().parents[1], check=True).stdout.strip()
     assert out == "osmesa osmesa"
+    # no GL library at all, head-less: rendering disabled, and importing mujoco still works
+    env.pop("DISPLAY", None)
+    env.pop("WAYLAND_DISPLAY", None)
+    code2 = ("import ctypes.util as u; u.find_library = lambda n: None;"
+             "import coverage_env.sim, mujoco, os; print(os.environ.get('MUJOCO_GL'))")
+    out = subprocess.run([sys.executable, "-c", code2], env=env, capture_output=True, text=True,
+                         cwd=Path(__file__).resolve().parents[1], check=True).stdout.strip()
+    assert out == "disable"
 
 
 def test_backend_failure_gives_clear_error(monkeypatch) -> None:

@@ -141,12 +141,15 @@ def make_renderer(model: mujoco.MjModel, height: int, width: int, *, probe_on_er
                 from mujoco.osmesa import GLContext
             from mujoco.rendering.classic import gl_context
 
-            renderer_cls_ctx = gl_context.GLContext
+            previous = getattr(gl_context, "GLContext", None)
             gl_context.GLContext = GLContext
             try:
                 r = mujoco.Renderer(model, height=height, width=width)
             except Exception:
-                gl_context.GLContext = renderer_cls_ctx
+                if previous is None:
+                    del gl_context.GLContext
+                else:
+                    gl_context.GLContext = previous
                 raise
             os.environ["MUJOCO_GL"] = name
             return r

@@ -2,10 +2,11 @@
 
 MuJoCo reads ``MUJOCO_GL`` once, at ``import mujoco``. This module is imported by
 :mod:`coverage_env.sim` and :mod:`coverage_env.render` before they import mujoco, and sets
-``MUJOCO_GL`` when the user has not chosen a backend: ``egl`` (head-less GPU or Mesa) when
-``libEGL`` is found, else ``osmesa`` when ``libOSMesa`` is found, else ``egl`` (rendering then
-fails with a clear error listing the backends; simulation works regardless). A value the
-user set is never changed.
+``MUJOCO_GL`` when the user has not chosen a backend (Linux only): ``egl`` (head-less GPU or
+Mesa) when ``libEGL`` is found, else ``osmesa`` when ``libOSMesa`` is found, else nothing on a
+desktop (GLFW) and ``disable`` on a head-less machine, so that simulation still works and
+rendering fails with a clear error listing the backends. A value the user set is never
+changed.
 """
 
 from __future__ import annotations
@@ -34,8 +35,12 @@ def choose_gl_backend() -> str:
         choice = "egl"
     elif ctypes.util.find_library("OSMesa"):
         choice = "osmesa"
+    elif os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
+        return ""  # a desktop: MuJoCo's default (GLFW) can work
     else:
-        choice = "egl"
+        # No GL library at all: "disable" keeps ``import mujoco`` working (PyOpenGL can fail
+        # with errors mujoco does not catch); rendering then raises a clear error.
+        choice = "disable"
     os.environ["MUJOCO_GL"] = choice
     if choice == "osmesa":
         os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
