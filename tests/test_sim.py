@@ -431,3 +431,28 @@ def test_sim_benchmark_runs(capsys) -> None:
     assert "control step" in out and "rays/s" in out
     assert res["office"]["wall_boxes"] == 36 and res["office"]["control_step_ms"] > 0
     assert res["walls"]["lshape/full"].n_boxes == 6
+
+
+def test_mark_scan_sees_free_cells_and_hits_walls(lshape) -> None:
+    from coverage_env.sim import mark_scan
+
+    sim = MultiRobotSim(lshape, poses=[(4.0, 1.0, 0.3)], robots=RobotConfig(lidar_range=3.0,
+                                                                             lidar_rays=360))
+    grid = sim.map.resample(0.1)
+    scan = sim.lidar()
+    seen, hit = mark_scan(scan, grid)
+    assert not (seen & ~grid.free).any()                 # rays never mark an obstacle as seen
+    assert hit.any() and not (hit & grid.free).all()
+    assert (hit & ~grid.free).sum() >= 0.9 * hit.sum()   # hits land on obstacle cells
+    # the seen set is the visible disc: all of it within range of the lidar ...
+    cells = grid.cell_to_world(np.argwhere(seen))
+    assert np.hypot(*(cells - scan.origins[0][:2]).T).max() <= 3.0 + 0.08
+    # ... it includes the cell under the robot and the free cells straight ahead ...
+    ix, iy = grid.world_to_cell(4.0, 1.0)
+    assert seen[ix, iy] and seen[ix + 10, iy + 3]
+    # ... but not a free cell in range hidden behind the L's bar (the ray to it is blocked)
+    ix, iy = grid.world_to_cell(2.5, 3.5)
+    assert grid.free[ix, iy] and np.hypot(4.0 - 2.5, 1.0 - 3.5) < 3.0 and not seen[ix, iy]
+    # accumulation in place
+    seen2, _ = mark_scan(scan, grid, seen=np.zeros(grid.shape, bool))
+    assert np.array_equal(seen, seen2)

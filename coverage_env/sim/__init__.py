@@ -5,6 +5,7 @@
 * :class:`MultiRobotSim` -- owns ``MjModel``/``MjData``; (v, omega) commands, stepping with
   stability checks (:class:`SimulationUnstable`), a 2-D lidar per robot (``mj_multiRay``).
 * :func:`spawn_poses` -- random poses with clearance (distance transform).
+* :func:`mark_scan` -- the grid cells a lidar scan saw (exploration) and hit.
 * :class:`RobotConfig` -- per-robot lidar range (sensor footprint), ray count, limits.
 
 Importing this package sets ``MUJOCO_GL=egl`` if the user has not chosen a GL backend (see
@@ -25,6 +26,7 @@ True
 from . import _gl  # noqa: F401  (must precede any mujoco import)
 from .robot import DiffDriveParams, RobotConfig, robot_xml_path, wheel_speeds
 from .scene import RobotHandle, Scene, SceneConfig, build_scene
+from .lidar_grid import mark_scan
 from .spawn import spawn_poses
 from .walls import WallReport, merge_boxes, wall_boxes
 from .world import LidarScan, MultiRobotSim, SimulationUnstable, StabilityLimits
@@ -33,5 +35,5 @@ __all__ = [
     "build_scene", "Scene", "SceneConfig", "RobotHandle",
     "MultiRobotSim", "SimulationUnstable", "StabilityLimits", "LidarScan",
     "RobotConfig", "DiffDriveParams", "wheel_speeds", "robot_xml_path",
-    "spawn_poses", "wall_boxes", "merge_boxes", "WallReport",
+    "spawn_poses", "wall_boxes", "merge_boxes", "WallReport", "mark_scan",
 ]
