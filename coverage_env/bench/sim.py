@@ -6,7 +6,8 @@ Reports
   maps in ``../shared/maps`` (skipped where absent);
 * MuJoCo steps per second for the office scene with 4 robots (bare ``mj_step`` and through
   :meth:`MultiRobotSim.step` with its stability checks);
-* lidar rays per second (``mj_multiRay``, 4 robots x 180 rays, 4 m range);
+* lidar rays per second (``mj_multiRay``, 4 robots x 180 rays, 4 m range), and the cost of
+  rasterising a scan onto a 0.1 m grid (:func:`coverage_env.sim.mark_scan`);
 * physics + lidar milliseconds per control step (0.1 s of simulated time, 4 robots) on the
   office map and on the Willow Garage map (budget: 2 ms and 5 ms);
 * rendered frames per second at 480 x 480 for the top-down MuJoCo view and the 2-D overlay.
@@ -103,7 +104,7 @@ def run(quick: bool = False, render: bool = True, maps: list[str] | None = None,
     import mujoco
 
     from ..maps import builtin_maps, load_map
-    from ..sim import MultiRobotSim, SceneConfig, wall_boxes
+    from ..sim import MultiRobotSim, SceneConfig, mark_scan, wall_boxes
 
     res: dict = {"walls": {}}
     steps = 30 if quick else 200
@@ -146,15 +147,22 @@ def run(quick: bool = False, render: bool = True, maps: list[str] | None = None,
     rays = sum(h.config.lidar_rays for h in sim.scene.robots)
     t_lidar = _best(sim.lidar, 3, 20 if quick else 200)
     p_ms, l_ms, tot_ms = _control_step_ms(sim, steps)
+    grid = sim.map.resample(0.1)
+    scan = sim.lidar()
+    seen, hit = mark_scan(scan, grid)  # compile / warm up
+    t_mark = _best(lambda: mark_scan(scan, grid, seen, hit), 3, 20 if quick else 200)
     res["office"] = {"mj_step_per_s": 1 / t_bare, "sim_steps_per_s": phys_sps,
                      "lidar_rays_per_s": rays / t_lidar, "physics_ms": p_ms, "lidar_ms": l_ms,
-                     "control_step_ms": tot_ms, "wall_boxes": sim.scene.walls.n_boxes}
+                     "control_step_ms": tot_ms, "wall_boxes": sim.scene.walls.n_boxes,
+                     "mark_scan_ms": 1e3 * t_mark}
     out(f"  mj_step                  {1 / t_bare:10.0f} steps/s  ({1e6 * t_bare:.1f} us)")
     out(f"  MultiRobotSim.step       {phys_sps:10.0f} physics steps/s (with stability checks)")
     out(f"  lidar (mj_multiRay)      {rays / t_lidar:10.0f} rays/s  ({rays} rays per scan, "
         f"{1e3 * t_lidar:.2f} ms)")
     out(f"  control step             {tot_ms:6.2f} ms  = physics {p_ms:.2f} + lidar {l_ms:.2f}"
         f"   (budget 2 ms)")
+    out(f"  mark_scan (0.1 m grid)   {1e3 * t_mark:6.2f} ms  ({rays} rays onto {grid.shape[0]} x "
+        f"{grid.shape[1]} cells)")
 
     # ---------------------------------------------------------------- Willow
     folder = shared / "willow"
