@@ -456,3 +456,13 @@ def test_mark_scan_sees_free_cells_and_hits_walls(lshape) -> None:
     # accumulation in place
     seen2, _ = mark_scan(scan, grid, seen=np.zeros(grid.shape, bool))
     assert np.array_equal(seen, seen2)
+
+
+def test_invalid_start_poses_are_rejected(lshape) -> None:
+    with pytest.raises(ValueError, match="reachable floor"):
+        MultiRobotSim(lshape, poses=[(4.0, 5.0, 0.0)])                # inside the L
+    with pytest.raises(ValueError, match="overlap"):
+        MultiRobotSim(lshape, poses=[(2.0, 1.0, 0.0), (2.2, 1.0, 0.0)])
+    sim = MultiRobotSim(lshape, poses=[(2.0, 1.0, 0.0)])
+    with pytest.raises(ValueError):
+        sim.reset([(0.01, 0.01, 0.0)])                               # in the outer wall

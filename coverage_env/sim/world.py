@@ -223,12 +223,18 @@ class MultiRobotSim:
         """Reset physics to rest at ``poses`` (default: the poses of the last reset/build).
 
         Clears :attr:`failure` and the warning baseline.
+
+        Raises
+        ------
+        ValueError
+            A pose off the reachable floor (``self.map``), or two robots overlapping.
         """
         if poses is None:
             poses = self._initial_poses
         poses = np.asarray(poses, dtype=float)
         if poses.shape != (self.n_robots, 3) or not np.isfinite(poses).all():
             raise ValueError(f"poses must be finite with shape ({self.n_robots}, 3), got {poses.shape}")
+        self._validate_poses(poses)
         self._initial_poses = poses.copy()
         mujoco.mj_resetData(self.model, self.data)
         for h, (x, y, yaw) in zip(self.scene.robots, poses):
@@ -240,6 +246,22 @@ class MultiRobotSim:
         self._warn_sum0 = int(self._warn0.sum())
         self.failure = None
         self.steps = 0
+
+    def _validate_poses(self, poses: np.ndarray) -> None:
+        """Robots must start on reachable floor and must not overlap (the contact solver
+        would eject them: a bounded blow-up no MuJoCo warning reports)."""
+        free = self.map.is_free_world(poses[:, :2])
+        if not free.all():
+            k = int(np.flatnonzero(~free)[0])
+            raise ValueError(f"robot {k} pose {tuple(poses[k])} is not on the map's reachable floor")
+        r = self.scene.body_radius
+        if len(poses) > 1:
+            d = np.hypot(*(poses[:, None, :2] - poses[None, :, :2]).transpose(2, 0, 1))
+            d[np.diag_indices(len(poses))] = np.inf
+            if d.min() < 2 * r:
+                i, j = np.unravel_index(int(np.argmin(d)), d.shape)
+                raise ValueError(f"robots {i} and {j} overlap ({d[i, j]:.3f} m apart, "
+                                 f"bodies need {2 * r:.2f} m)")
 
     def poses(self) -> np.ndarray:
         """World poses ``(x, y, yaw)`` of all robots, shape (n_robots, 3)."""
