@@ -61,6 +61,22 @@ def _relative_error(g, f):
     return np.linalg.norm(g - f, axis=1).max() / np.linalg.norm(f, axis=1).max()
 
 
+def _central_difference(H, sites, steps):
+    """dH/dp_k,a by central differences with per-axis steps, shape (n, 2)."""
+    f = np.zeros_like(sites)
+    for k in range(sites.shape[0]):
+        for a in range(2):
+            e = np.zeros_like(sites)
+            e[k, a] = steps[a]
+            f[k, a] = (H(sites + e) - H(sites - e)) / (2 * steps[a])
+    return f
+
+
+def _smooth_density(space):
+    rel = (space.coords - space.lower) / (space.upper - space.lower)
+    return 1 + 2 * rel[:, 0] * rel[:, 1]
+
+
 def _exact_H(space, kind, sites, offsets, phi):
     w = space.volume * phi
     if isinstance(kind, str):  # "sphere"
@@ -90,17 +106,12 @@ def test_gradient_of_one_robot_matches_the_exact_derivative(name, tol):
     make, kind = SPACES[name]
     s = make()
     span = s.upper - s.lower
-    rel = (s.coords - s.lower) / span
-    phi = 1 + 2 * rel[:, 0] * rel[:, 1]
+    phi = _smooth_density(s)
     rng = np.random.default_rng(11)
     for _ in range(3):
         sites = s.lower + span * rng.uniform(0.15, 0.85, (1, 2))
         g = coverage_gradient(s, geodesic_voronoi(s, sites), phi)
-        f = np.zeros(2)
-        for a in range(2):
-            e = np.zeros((1, 2))
-            e[0, a] = 1e-4 * span[a]
-            f[a] = (_exact_H(s, kind, sites + e, None, phi) - _exact_H(s, kind, sites - e, None, phi)) / (2 * e[0, a])
+        f = _central_difference(lambda p: _exact_H(s, kind, p, None, phi), sites, 1e-4 * span)[0]
         assert _relative_error(g, f[None]) < tol
         assert g[0] @ f > 0  # the sign: a wrong sign gives an error of 2
 
@@ -112,21 +123,17 @@ def test_gradient_matches_finite_difference_of_H(name, tol):
     make, _ = SPACES[name]
     s = make()
     span = s.upper - s.lower
-    rel = (s.coords - s.lower) / span
-    phi = 1 + 2 * rel[:, 0] * rel[:, 1]
+    phi = _smooth_density(s)
     rng = np.random.default_rng(11)
     for trial in range(3):
         sites = s.lower + span * rng.uniform(0.15, 0.85, (3, 2))
         offsets = -rng.uniform(0, 0.02, 3) * np.prod(span) if trial == 2 else None
         g = coverage_gradient(s, geodesic_voronoi(s, sites, offsets), phi)
-        f = np.zeros_like(g)
-        for k in range(3):
-            for a in range(2):
-                e = np.zeros_like(sites)
-                e[k, a] = 3 * s.spacing[a]
-                hp = coverage_functional(s, geodesic_voronoi(s, sites + e, offsets), phi)
-                hm = coverage_functional(s, geodesic_voronoi(s, sites - e, offsets), phi)
-                f[k, a] = (hp - hm) / (2 * e[k, a])
+
+        def H(p):
+            return coverage_functional(s, geodesic_voronoi(s, p, offsets), phi)
+
+        f = _central_difference(H, sites, 3 * s.spacing)
         assert _relative_error(g, f) < tol, trial
 
 
@@ -146,12 +153,7 @@ def test_gradient_direction_on_the_sphere_patch_with_several_robots():
     for _ in range(3):
         sites = s.lower + span * rng.uniform(0.15, 0.85, (3, 2))
         g = coverage_gradient(s, geodesic_voronoi(s, sites), phi)
-        f = np.zeros_like(g)
-        for k in range(3):
-            for a in range(2):
-                e = np.zeros_like(sites)
-                e[k, a] = 1e-4 * span[a]
-                f[k, a] = (_exact_H(s, kind, sites + e, None, phi) - _exact_H(s, kind, sites - e, None, phi)) / (2 * e[k, a])
+        f = _central_difference(lambda p: _exact_H(s, kind, p, None, phi), sites, 1e-4 * span)
         big = np.linalg.norm(f, axis=1) > 0.2 * np.linalg.norm(f, axis=1).max()
         cos = np.sum(g * f, axis=1) / np.linalg.norm(g, axis=1) / np.linalg.norm(f, axis=1)
         assert np.all(cos[big] > np.cos(np.radians(25)))

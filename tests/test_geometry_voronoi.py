@@ -103,10 +103,11 @@ def _brute_force(space, sites, offsets):
     ny=st.integers(4, 14),
     n=st.integers(1, 5),
     connectivity=st.sampled_from([8, 16]),
-    integer_offsets=st.booleans(),
+    offsets_kind=st.sampled_from(["random", "integer", "equal"]),
     direction=st.sampled_from(["first_edge", "path_average"]),
 )
-def test_power_cells_match_brute_force(seed, nx, ny, n, connectivity, integer_offsets, direction):
+def test_power_cells_match_brute_force(seed, nx, ny, n, connectivity, offsets_kind, direction):
+    """Both sweeps (equal offsets: one label per vertex; else per-robot labels) are exact."""
     rng = np.random.default_rng(seed)
     free = rng.random((nx, ny)) > 0.25
     if free.sum() < n + 1:
@@ -115,8 +116,10 @@ def test_power_cells_match_brute_force(seed, nx, ny, n, connectivity, integer_of
     v = rng.choice(s.n_vertices, size=n, replace=False)
     sites = s.coords[v] + rng.uniform(-0.49, 0.49, (n, 2))
     offsets = rng.uniform(-40, 5, n)
-    if integer_offsets:  # provoke exact ties
+    if offsets_kind == "integer":  # provoke exact ties
         offsets = np.round(offsets)
+    elif offsets_kind == "equal":
+        offsets = np.full(n, offsets[0])
     t = geodesic_voronoi(s, sites, offsets, direction=direction)
     D, P = _brute_force(s, sites, offsets)
     best = P.min(axis=0)
