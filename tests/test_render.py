@@ -28,7 +28,7 @@ needs_gl = pytest.mark.skipif(not gl_available(), reason="no OpenGL backend (EGL
 @pytest.fixture(scope="module")
 def office_sim() -> MultiRobotSim:
     return MultiRobotSim(load_map("office"), poses=[(3.0, 3.0, 0.0), (10.0, 11.0, 1.5),
-                                                    (7.1, 8.0, -1.0), (12.0, 3.0, 3.0)])
+                                                    (7.1, 8.0, -1.0), (12.5, 1.5, 3.0)])
 
 
 # ----------------------------------------------------------------------------- backend
