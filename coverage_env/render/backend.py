@@ -106,6 +106,17 @@ def make_renderer(model: mujoco.MjModel, height: int, width: int, *, probe_on_er
         No backend works.
     ValueError
         The size exceeds the model's off-screen buffer.
+
+    Examples
+    --------
+    >>> import mujoco
+    >>> from coverage_env.render import gl_available, make_renderer
+    >>> m = mujoco.MjModel.from_xml_string("<mujoco><worldbody><geom size='1'/></worldbody></mujoco>")
+    >>> if gl_available():
+    ...     r = make_renderer(m, 32, 32)
+    ...     r.update_scene(mujoco.MjData(m))
+    ...     assert r.render().shape == (32, 32, 3)
+    ...     r.close()
     """
     errors: list[tuple[str, BaseException | str]] = []
     current = gl_backend().lower()

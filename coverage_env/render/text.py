@@ -83,6 +83,12 @@ def format_caption(step: int | None = None, H: float | None = None, explored: fl
         Explored fraction in [0, 1], shown as a percentage.
     **extra
         More ``name value`` pairs.
+
+    Examples
+    --------
+    >>> from coverage_env.render import format_caption
+    >>> format_caption(step=3, H=12.5, explored=0.257)
+    'step 3  H 12.5  explored 25.7%'
     """
     parts = []
     if step is not None:
@@ -97,7 +103,16 @@ def format_caption(step: int | None = None, H: float | None = None, explored: fl
 
 
 def caption(img: np.ndarray, text: str, *, size: int = 12, copy: bool = True) -> np.ndarray:
-    """Put a one-line caption in the top-left corner; returns a new image unless ``copy=False``."""
+    """Put a one-line caption in the top-left corner; returns a new image unless ``copy=False``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from coverage_env.render import caption
+    >>> img = np.full((40, 120, 3), 255, np.uint8)
+    >>> bool((caption(img, "step 1")[:14, :40] < 128).any())
+    True
+    """
     out = img.copy() if copy else img
     if text:
         put_text(out, text, (4, 2), size=size)

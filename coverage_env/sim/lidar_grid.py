@@ -75,6 +75,20 @@ def mark_scan(scan, grid: OccupancyMap, seen: np.ndarray | None = None,
         ``seen`` includes the cells under the robots and every cell a ray passed through up
         to its end (the range limit, or just before the surface it hit); ``hit`` the cells
         just beyond each hit point.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from coverage_env.maps import load_map
+    >>> from coverage_env.sim import MultiRobotSim, mark_scan
+    >>> sim = MultiRobotSim(load_map("office"), n_robots=2, seed=0)
+    >>> grid = sim.map.resample(0.25)
+    >>> seen = np.zeros(grid.shape, bool); hit = np.zeros(grid.shape, bool)
+    >>> for _ in range(3):                      # accumulate while driving
+    ...     _ = sim.step([[0.3, 0.2], [0.3, -0.2]])
+    ...     _ = mark_scan(sim.lidar(), grid, seen, hit)
+    >>> bool(seen.sum() > 50)
+    True
     """
     if seen is None:
         seen = np.zeros(grid.shape, bool)

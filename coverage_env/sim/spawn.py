@@ -53,6 +53,15 @@ def spawn_poses(occ: OccupancyMap, n: int, *, rng: int | np.random.Generator | N
     ------
     ValueError
         When fewer than ``n`` such poses exist.
+
+    Examples
+    --------
+    >>> from coverage_env.maps import load_map
+    >>> from coverage_env.sim import spawn_poses
+    >>> m = load_map("lshape")
+    >>> p = spawn_poses(m, 3, rng=1)
+    >>> bool(m.is_free_world(p[:, :2]).all())
+    True
     """
     rng = np.random.default_rng(rng)
     dist = occ.distance_to_obstacle()

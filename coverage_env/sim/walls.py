@@ -156,6 +156,14 @@ def merge_boxes(solid: np.ndarray, required: np.ndarray | None = None) -> np.nda
     numpy.ndarray of int64, shape (n_boxes, 4)
         Rows ``(i0, j0, i1, j1)``: box covering ``i0 <= ix < i1``, ``j0 <= iy < j1``.
         The sweep is tried along both axes and the shorter result kept.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from coverage_env.sim import merge_boxes
+    >>> solid = np.zeros((4, 4), bool); solid[:, 0] = True; solid[0, :] = True   # an L
+    >>> merge_boxes(solid).tolist()
+    [[0, 0, 1, 4], [0, 0, 4, 1]]
     """
     solid = np.ascontiguousarray(solid, dtype=bool)
     if required is None:
