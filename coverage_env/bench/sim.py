@@ -229,7 +229,8 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--no-render", action="store_true", help="skip rendering benchmarks")
     p.add_argument("--maps", nargs="*", default=None,
                    help="maps for the wall-box table (default: lshape office willow intel levine stata)")
-    a = p.parse_args(argv)
+    # parse_known_args: a parent command (python -m coverage_env.bench) may pass its own flags
+    a, _unknown = p.parse_known_args(argv)
     return run(quick=a.quick, render=not a.no_render, maps=a.maps)
 
 
