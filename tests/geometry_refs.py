@@ -29,22 +29,6 @@ def pairwise_angles_deg(p: np.ndarray) -> np.ndarray:
     return np.sort(np.degrees(np.arccos(g[iu])))
 
 
-def euler_characteristic(mask: np.ndarray, periodic=(True, True)) -> int:
-    """Euler characteristic of the union of the closed grid squares in ``mask``.
-
-    On a doubly periodic lattice (a torus).  A disk has 1; an annulus (a cell that wraps
-    around the torus or surrounds an obstacle) has 0.
-    """
-    assert periodic == (True, True)
-    m = np.asarray(mask, dtype=bool)
-    faces = int(m.sum())
-    r0 = np.roll(m, 1, axis=0)
-    r1 = np.roll(m, 1, axis=1)
-    verts = int((m | r0 | r1 | np.roll(r0, 1, axis=1)).sum())
-    edges = int((m | r1).sum() + (m | r0).sum())
-    return verts - edges + faces
-
-
 def exact_H_const(coords, volume, sites, eta, offsets=None, density=None) -> float:
     """Coverage functional with exact distances for a constant metric ``eta``."""
     d2 = np.stack([np.einsum("mi,ij,mj->m", coords - s, eta, coords - s) for s in sites])

@@ -18,7 +18,9 @@ from coverage_env.geometry import (
 )
 from coverage_env.geometry.lloyd import move_robots
 
-from geometry_refs import euler_characteristic, great_circle, pairwise_angles_deg
+from coverage_env.geometry.topology import euler_characteristic
+
+from geometry_refs import great_circle, pairwise_angles_deg
 
 
 def _cell_centroids(space, tess):
@@ -186,7 +188,7 @@ def test_torus_with_an_obstacle_has_a_cell_that_is_not_simply_connected():
         assert res.converged
         assert s.is_free(res.positions).all()
         grid = s.to_grid(res.tessellation.owner, fill=-1)
-        chis.append([euler_characteristic(grid == k) for k in range(5)])
+        chis.append([euler_characteristic(grid == k, periodic=(True, True)) for k in range(5)])
     chis = np.array(chis)
     assert np.all(chis <= 1)
     assert (chis != 1).any()

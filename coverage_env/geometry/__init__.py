@@ -10,12 +10,14 @@ Pure numpy / scipy / numba; nothing here imports MuJoCo.
   its gradient (the paper's eqs. 1 and 6).
 - :func:`lloyd` -- the generalised continuous-time Lloyd descent (eqs. 7, 9).
 - :func:`euclidean_lloyd` -- the straight-line (Cortes et al.) Lloyd baseline.
+- :func:`euler_characteristic` -- whether a cell is simply connected (Fig. 7).
 """
 
 from .coverage import CellMoments, cell_moments, check_density, coverage_functional, coverage_gradient
 from .euclidean import euclidean_lloyd, euclidean_lloyd_step, euclidean_voronoi
 from .lloyd import LloydResult, lloyd, lloyd_velocity
 from .space import GridSpace
+from .topology import euler_characteristic
 from .voronoi import Tessellation, geodesic_voronoi, validate_sites
 
 __all__ = [
@@ -34,4 +36,5 @@ __all__ = [
     "euclidean_voronoi",
     "euclidean_lloyd_step",
     "euclidean_lloyd",
+    "euler_characteristic",
 ]
