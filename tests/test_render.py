@@ -305,3 +305,10 @@ def test_record_short_episode(tmp_path: Path) -> None:
                             ov.draw(poses=sim.poses(), trajectories=[np.array(t) for t in tracks])])
             vw.append(caption(frame, format_caption(step=k, explored=k / 10)))
     assert vw.path.exists() and vw.frames == 6
+
+
+def test_demo_records_and_explores(tmp_path: Path) -> None:
+    from coverage_env.render.demo import record
+
+    path, explored = record("lshape", n_robots=2, steps=4, size=64, out=tmp_path / "d.gif")
+    assert path.exists() and 0.01 < explored < 1.0
