@@ -9,6 +9,8 @@
 * :func:`gl_available`, :func:`make_renderer`, :class:`RenderBackendError` -- GL backend
   handling: ``MUJOCO_GL=egl`` unless the user chose another, OSMesa as the fallback, a clear
   error listing the backends when none works.
+* :mod:`coverage_env.render.demo` -- ``python -m coverage_env.render.demo``: a captioned
+  video of robots wandering a map, MuJoCo view beside the explored-cells overlay.
 
 Example
 -------
