@@ -49,8 +49,9 @@ from coverage_env.geometry import (
     geodesic_voronoi,
     lloyd,
 )
+from coverage_env.geometry.topology import euler_characteristic
 
-__all__ = ["main", "euler_characteristic", "boundary_segments", "FULL", "QUICK", "Config"]
+__all__ = ["main", "boundary_segments", "FULL", "QUICK", "Config"]
 
 # ------------------------------------------------------------------ scenes (as in the tests)
 LSHAPE_START = np.array([[1.0, 9.0], [2.0, 8.5], [1.5, 8.0]])
@@ -85,30 +86,6 @@ QUICK = Config((100, 100), (150, 300), (100, 200), 120, "quick")
 
 
 # ------------------------------------------------------------------ numerics helpers
-def euler_characteristic(mask: np.ndarray) -> int:
-    """Euler characteristic of the union of the closed grid squares in ``mask``.
-
-    On a doubly periodic lattice (the torus chart): V - E + F of the square complex.  A disc
-    has 1; an annulus (a cell that wraps around the torus or surrounds an obstacle) has 0.
-
-    Examples
-    --------
-    >>> m = np.zeros((6, 6), bool); m[1:4, 1:4] = True
-    >>> euler_characteristic(m)
-    1
-    >>> m[2, 2] = False
-    >>> euler_characteristic(m)
-    0
-    """
-    m = np.asarray(mask, dtype=bool)
-    faces = int(m.sum())
-    r0 = np.roll(m, 1, axis=0)
-    r1 = np.roll(m, 1, axis=1)
-    verts = int((m | r0 | r1 | np.roll(r0, 1, axis=1)).sum())
-    edges = int((m | r1).sum() + (m | r0).sum())
-    return verts - edges + faces
-
-
 def _sphere_xyz(p: np.ndarray, radius: float = 1.0) -> np.ndarray:
     p = np.asarray(p, dtype=float)
     x, y = p[..., 0], p[..., 1]
@@ -653,7 +630,7 @@ def fig7_torus(out: Path, cfg: Config, progress=None) -> dict:
         start = s.coords[np.random.default_rng(seed).choice(s.n_vertices, TORUS_ROBOTS, replace=False)]
         res = lloyd(s, start, polish=False, progress=progress is not None)
         g = s.to_grid(res.tessellation.owner, fill=-1)
-        chis = [euler_characteristic(g == k) for k in range(TORUS_ROBOTS)]
+        chis = [euler_characteristic(g == k, periodic=s.periodic) for k in range(TORUS_ROBOTS)]
         tried[seed] = (res, g, chis)
         if any(c != 1 for c in chis):
             chosen = seed
