@@ -610,7 +610,7 @@ def fig6_sphere(out: Path, cfg: Config, progress=None) -> dict:
     ax3.set_zlim(-1, 1)
     ax3.set_box_aspect((1, 1, 1), zoom=1.45)
     ax3.set_axis_off()
-    ax3.set_title(f"3-D view: cells coloured by robot (robot 4 is on the far side)", fontsize=10.5, y=0.97)
+    ax3.set_title("3-D view: cells coloured by robot (robot 4 behind)", fontsize=10.5, y=0.97)
     a = rep["angles_deg"]
     fig.suptitle(f"Fig. 6  Whole sphere, 4 robots: pairwise great-circle angles {min(a):.2f}-{max(a):.2f}° "
                  f"(regular tetrahedron {TETRA_DEG:.2f}°)", fontsize=13)
@@ -836,7 +836,9 @@ def main(argv: Sequence[str] | None = None) -> dict:
     -------
     dict
         ``{"fig4": ..., "fig5": ..., "fig6": ..., "fig7": ..., "files": {...}, "runtime_s": ...,
-        "mode": "full" | "quick"}``; each figure's entry holds the numbers printed for it.
+        "timings_s": {...}, "mode": "full" | "quick"}``; each figure's entry holds the numbers
+        printed for it.  Robot and cell indices in the dict are 0-based; the figures and the
+        printed report number robots from 1.
     """
     parser = argparse.ArgumentParser(prog="python -m coverage_env.figures", description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default="figures", help="output folder (default ./figures)")
