@@ -43,7 +43,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["power_voronoi_sweep"]
+__all__ = ["power_voronoi_sweep", "voronoi_sweep"]
 
 _TWO64 = 18446744073709551616.0  # 2**64
 
@@ -60,24 +60,25 @@ _LV, _LK, _LF = 0, 1, 2
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _accumulate(vs, w, cc, ce, csx, csy):
-    """Add a shortest path's count and direction to w's pending label (aligning exponents)."""
-    se = vs[w, _AE]
+def _accumulate(rec, w, base, cc, ce, csx, csy):
+    """Add a shortest path's count and direction to the pending label of ``w``, whose
+    accumulators are ``rec[w, base:base + 4]`` = (count, x, y, count exponent)."""
+    se = rec[w, base + 3]
     if ce == se:
-        vs[w, _AC] += cc
-        vs[w, _AX] += csx
-        vs[w, _AY] += csy
+        rec[w, base] += cc
+        rec[w, base + 1] += csx
+        rec[w, base + 2] += csy
     elif ce > se:
         f = math.ldexp(1.0, np.int64(se - ce))
-        vs[w, _AC] = vs[w, _AC] * f + cc
-        vs[w, _AX] = vs[w, _AX] * f + csx
-        vs[w, _AY] = vs[w, _AY] * f + csy
-        vs[w, _AE] = ce
+        rec[w, base] = rec[w, base] * f + cc
+        rec[w, base + 1] = rec[w, base + 1] * f + csx
+        rec[w, base + 2] = rec[w, base + 2] * f + csy
+        rec[w, base + 3] = ce
     else:
         f = math.ldexp(1.0, np.int64(ce - se))
-        vs[w, _AC] += cc * f
-        vs[w, _AX] += csx * f
-        vs[w, _AY] += csy * f
+        rec[w, base] += cc * f
+        rec[w, base + 1] += csx * f
+        rec[w, base + 2] += csy * f
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -267,7 +268,7 @@ def power_voronoi_sweep(
                         continue
                     if nd >= sd - slack:  # a tie with the pending label
                         if average and vs[w, _SK] == kf and vs[w, _OW] < 0:
-                            _accumulate(vs, w, cc, ce, csx, csy)
+                            _accumulate(vs, w, _AC, cc, ce, csx, csy)
                             continue
                         if not kf < vs[w, _SK]:
                             continue  # the pending label keeps it (lowest index wins ties)
@@ -286,7 +287,7 @@ def power_voronoi_sweep(
                     if sk == kf:
                         sd = vs[w, _SD]
                         if average and abs(nd - sd) <= tol * nd:
-                            _accumulate(vs, w, cc, ce, csx, csy)
+                            _accumulate(vs, w, _AC, cc, ce, csx, csy)
                             continue
                         if sd <= nd + tol * nd:
                             continue  # no shorter (rounding-level differences are ties)
@@ -348,3 +349,252 @@ def power_voronoi_sweep(
         else:
             dist[i] = np.inf
     return pops
+
+
+
+
+# Equal offsets: the plain geodesic Voronoi, with the few bytes per vertex of a textbook
+# Dial's algorithm.  ``vd`` holds inf (new), the tentative distance d >= 0 (queued) or
+# -d - 1 (settled), so one comparison prunes longer and settled targets alike; ``vk`` the
+# robot of the tentative (then final) label, ``vf`` the first-edge code of the settled
+# label; ``av`` the path-average accumulators (count, direction x, y, count exponent),
+# touched only with ``average``.  Labels in the pool carry distance, vertex and the packed
+# (first-edge code, robot); a label whose distance is no longer its vertex's is stale.
+_KBITS = 20  # robot index bits in a packed label
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def voronoi_sweep(
+    remap,  # (Np,) int32 padded index -> padded index of the vertex there, -1 = none
+    emask,  # (Np,) int32 bit j: edge slot j exists (bit K: the extra edge)
+    poff,  # (K,) int64 padded-index offset of each slot
+    crow,  # (Np,) int32 row of ctab for each vertex
+    ctab,  # (R, K) float64 edge costs
+    xdst,  # (Np,) int32 extra-edge target (padded index), read where bit K is set
+    xcost,  # (Np,) float64 extra-edge cost
+    seed_v,  # (S,) int64 padded index of each seed
+    seed_k,  # (S,) int64 robot of each seed
+    seed_d,  # (S,) float64 initial distance
+    dirs,  # (S * (K + 1) + S, 2) float64 first-edge directions, then seed directions
+    average,  # bool: path-count-averaged directions
+    width,  # float64 bucket width (<= min edge cost)
+    nbuckets,  # int64, a power of two
+    pidx,  # (N,) int64 padded index of each vertex (output order)
+    vd,  # scratch (Np,) float64
+    vk,  # scratch (Np,) int32
+    vf,  # scratch (Np,) int32
+    av,  # scratch (Np, >= 4) float64
+    ld,  # scratch (capacity,) float64 label distance
+    lv,  # scratch (capacity,) int32 label vertex
+    lc,  # scratch (capacity,) int64 label (code << _KBITS) | robot
+    pnext,  # scratch (capacity,) int32
+    head,  # scratch (nbuckets,) int32
+    site_metric,  # (n, 2, 2) float64 metric at each robot
+    owner,  # out (N,) int32
+    dist,  # out (N,) float64
+    direction,  # out (N, 2) float64 unit in the owner's metric (zero where undefined)
+    coherence,  # out (N,) float64 length of the averaged metric-unit vector
+):
+    """Multi-source Dijkstra for equal power offsets; returns the vertices settled, or -1
+    if the label pool overflowed (the caller grows it and retries)."""
+    n_k = poff.shape[0]
+    n_slots = n_k + 1
+    n_loop = n_k + 1 if xdst.shape[0] > 1 else n_k
+    root0 = seed_v.shape[0] * n_slots
+    kmask = (np.int64(1) << _KBITS) - 1
+    capacity = ld.shape[0]
+    tol = 1e-10
+    inv_w = 1.0 / width
+    mask = nbuckets - 1
+    for i in range(pidx.shape[0]):
+        vd[pidx[i]] = np.inf
+    for b in range(nbuckets):
+        head[b] = -1
+    cur = np.int64(1) << 62
+    top = 0
+    free_head = -1
+    live = 0
+    for s in range(seed_v.shape[0]):
+        v = seed_v[s]
+        nd = seed_d[s]
+        k = seed_k[s]
+        sd = vd[v]
+        if nd > sd + tol * nd or (nd >= sd - tol * nd and not k < vk[v]):
+            continue
+        if top == capacity:
+            return -1
+        node = top
+        top += 1
+        vd[v] = nd
+        vk[v] = k
+        if average:
+            av[v, 0] = 1.0
+            av[v, 1] = dirs[root0 + s, 0]
+            av[v, 2] = dirs[root0 + s, 1]
+            av[v, 3] = 0.0
+        ld[node] = nd
+        lv[node] = v
+        lc[node] = ((root0 + s) << _KBITS) | k
+        b = np.int64(nd * inv_w)
+        if b < cur:
+            cur = b
+        pos = b & mask
+        pnext[node] = head[pos]
+        head[pos] = node
+        live += 1
+
+    settled = 0
+    while live > 0:
+        pos = cur & mask
+        node = head[pos]
+        if node < 0:
+            cur += 1
+            continue
+        head[pos] = -1
+        while node >= 0:  # relaxations land in later buckets: this list stays intact
+            nxt = pnext[node]
+            live -= 1
+            d = ld[node]
+            v = np.int64(lv[node])
+            packed = lc[node]
+            pnext[node] = free_head
+            free_head = node
+            node = nxt
+            if d != vd[v]:
+                continue  # stale (superseded, or the vertex is settled)
+            k = packed & kmask
+            if k != vk[v]:
+                continue  # a tie taken over by a lower robot index
+            code = packed >> _KBITS
+            settled += 1
+            vd[v] = -d - 1.0
+            vf[v] = code
+            root = code - root0
+            c = 1.0
+            e = 0.0
+            sx = 0.0
+            sy = 0.0
+            if average:
+                c = av[v, 0]
+                sx = av[v, 1]
+                sy = av[v, 2]
+                e = av[v, 3]
+                if c >= _TWO64:
+                    c *= 1.0 / _TWO64
+                    sx *= 1.0 / _TWO64
+                    sy *= 1.0 / _TWO64
+                    e += 64.0
+                    av[v, 0] = c
+                    av[v, 1] = sx
+                    av[v, 2] = sy
+                    av[v, 3] = e
+            m = np.int64(emask[v])
+            row = crow[v]
+            for j in range(n_loop):
+                if not (m >> j) & 1:
+                    continue
+                if j < n_k:
+                    w = np.int64(remap[v + poff[j]])
+                    nd = d + ctab[row, j]
+                else:
+                    w = np.int64(xdst[v])
+                    nd = d + xcost[v]
+                sd = vd[w]
+                slack = tol * nd
+                if nd > sd + slack:
+                    continue  # longer, or settled
+                if root >= 0:  # the first edge out of a seed
+                    ccode = root * n_slots + j
+                else:
+                    ccode = code
+                if nd >= sd - slack:  # a tie with w's tentative label
+                    if k == vk[w]:
+                        if average:
+                            if root >= 0:
+                                _accumulate(av, w, 0, 1.0, 0.0, dirs[ccode, 0], dirs[ccode, 1])
+                            else:
+                                _accumulate(av, w, 0, c, e, sx, sy)
+                        continue
+                    if not k < vk[w]:
+                        continue  # lowest index wins ties
+                    nd = sd  # the lower index takes it over at the same distance
+                if free_head >= 0:
+                    nn = free_head
+                    free_head = pnext[nn]
+                else:
+                    if top == capacity:
+                        return -1
+                    nn = top
+                    top += 1
+                vd[w] = nd
+                vk[w] = k
+                if average:
+                    if root >= 0:
+                        av[w, 0] = 1.0
+                        av[w, 1] = dirs[ccode, 0]
+                        av[w, 2] = dirs[ccode, 1]
+                        av[w, 3] = 0.0
+                    else:
+                        av[w, 0] = c
+                        av[w, 1] = sx
+                        av[w, 2] = sy
+                        av[w, 3] = e
+                ld[nn] = nd
+                lv[nn] = w
+                lc[nn] = (ccode << _KBITS) | k
+                bp = np.int64(nd * inv_w) & mask
+                pnext[nn] = head[bp]
+                head[bp] = nn
+                live += 1
+        cur += 1
+
+    for i in range(pidx.shape[0]):
+        v = pidx[i]
+        direction[i, 0] = 0.0
+        direction[i, 1] = 0.0
+        coherence[i] = 0.0
+        if not vd[v] < 0.0:
+            owner[i] = -1
+            dist[i] = np.inf
+            continue
+        ko = np.int64(vk[v])
+        owner[i] = ko
+        dist[i] = -vd[v] - 1.0
+        if not average:  # first edges are metric-unit already (zero at a robot's own point)
+            code = vf[v]
+            direction[i, 0] = dirs[code, 0]
+            direction[i, 1] = dirs[code, 1]
+            coherence[i] = 1.0 if dirs[code, 0] != 0.0 or dirs[code, 1] != 0.0 else 0.0
+            continue
+        zx = av[v, 1] / av[v, 0]
+        zy = av[v, 2] / av[v, 0]
+        q = (site_metric[ko, 0, 0] * zx * zx + 2.0 * site_metric[ko, 0, 1] * zx * zy
+             + site_metric[ko, 1, 1] * zy * zy)
+        if q > 0.0:
+            nz = math.sqrt(q)
+            coherence[i] = nz
+            direction[i, 0] = zx / nz
+            direction[i, 1] = zy / nz
+    return settled
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def cell_sums(owner, dist, direction, phi, volume, offsets, mass, moment, cost):
+    """Per-robot sums over the cells in one pass (outputs zeroed here): ``mass`` =
+    sum phi dA, ``moment`` = sum d z phi dA, ``cost`` = sum (d^2 + c_k) phi dA."""
+    for k in range(mass.shape[0]):
+        mass[k] = 0.0
+        moment[k, 0] = 0.0
+        moment[k, 1] = 0.0
+        cost[k] = 0.0
+    for i in range(owner.shape[0]):
+        k = owner[i]
+        if k < 0:
+            continue
+        w = phi[i] * volume[i]
+        d = dist[i]
+        dw = d * w
+        mass[k] += w
+        moment[k, 0] += dw * direction[i, 0]
+        moment[k, 1] += dw * direction[i, 1]
+        cost[k] += (d * d + offsets[k]) * w

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._kernels import cell_sums
 from .space import GridSpace
 from .voronoi import Tessellation
 
@@ -51,7 +52,7 @@ def check_density(space: GridSpace, density) -> np.ndarray:
         If the length differs from ``space.n_vertices`` or values are negative or not finite.
     """
     if density is None:
-        return np.ones(space.n_vertices)
+        return space._ones
     phi = np.asarray(density, dtype=float)
     if phi.shape == space.shape and phi.shape != (space.n_vertices,):
         phi = phi[space.free]
@@ -94,20 +95,8 @@ def cell_moments(space: GridSpace, tess: Tessellation, density=None) -> CellMome
     """Mass, first geodesic moment and coverage cost of each robot's cell (one pass)."""
     phi = check_density(space, density)
     n = tess.n_robots
-    ok = tess.owner >= 0
-    own = tess.owner[ok]
-    w = phi[ok] * space.volume[ok]
-    d = tess.distance[ok]
-    mass = np.bincount(own, weights=w, minlength=n)
-    dw = d * w
-    moment = np.stack(
-        [
-            np.bincount(own, weights=dw * tess.direction[ok, 0], minlength=n),
-            np.bincount(own, weights=dw * tess.direction[ok, 1], minlength=n),
-        ],
-        axis=1,
-    )
-    cost = np.bincount(own, weights=(d * d + tess.offsets[own]) * w, minlength=n)
+    mass, moment, cost = np.empty(n), np.empty((n, 2)), np.empty(n)
+    cell_sums(tess.owner, tess.distance, tess.direction, phi, space.volume, tess.offsets, mass, moment, cost)
     return CellMoments(mass=mass, moment=moment, cost=cost)
 
 

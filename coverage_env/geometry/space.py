@@ -191,6 +191,9 @@ class GridSpace:
             - self.metric_at_vertices[:, 0, 1] ** 2
         )
         self.volume = np.sqrt(det) * float(np.prod(self.spacing))
+        self.volume.setflags(write=False)
+        self._ones = np.ones(self.n_vertices)  # the default density
+        self._ones.setflags(write=False)
 
         self.offsets = _OFFSETS_8 if connectivity == 8 else _OFFSETS_16
         self._build_edges()

@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._kernels import power_voronoi_sweep
+from ._kernels import power_voronoi_sweep, voronoi_sweep
 from .space import GridSpace
 
 __all__ = ["Tessellation", "geodesic_voronoi", "validate_sites"]
@@ -180,9 +180,10 @@ def _scratch(space: GridSpace, nbuckets: int) -> dict:
         cap = 2 * space.n_vertices + 64
         sc.update(
             vs=np.empty((n_pad, 8)), pdir=np.empty((n_pad, 2)),
+            vd=np.empty(n_pad), vk=np.empty(n_pad, dtype=np.int32), vf=np.empty(n_pad, dtype=np.int32),
             ld=np.empty(cap), li=np.empty((cap, 3), dtype=np.int32), la=np.empty((cap, 4)),
-            pnext=np.empty(cap, dtype=np.int32),
-            head=np.empty(0, dtype=np.int32),
+            lv=np.empty(cap, dtype=np.int32), lc=np.empty(cap, dtype=np.int64),
+            pnext=np.empty(cap, dtype=np.int32), head=np.empty(0, dtype=np.int32),
         )
     if sc["head"].shape[0] < nbuckets:
         sc["head"] = np.empty(nbuckets, dtype=np.int32)
@@ -194,6 +195,7 @@ def _grow_labels(space: GridSpace) -> None:
     cap = 2 * sc["ld"].shape[0]
     sc.update(
         ld=np.empty(cap), li=np.empty((cap, 3), dtype=np.int32), la=np.empty((cap, 4)),
+        lv=np.empty(cap, dtype=np.int32), lc=np.empty(cap, dtype=np.int64),
         pnext=np.empty(cap, dtype=np.int32),
     )
 
@@ -261,20 +263,36 @@ def geodesic_voronoi(
     direc = np.empty((N, 2))
     coherence = np.empty(N)
     scratch = _scratch(space, nbuckets)
-    while True:
-        pops = power_voronoi_sweep(
-            space._remap, space._emask, space._poff, space._crow, space._ctab,
-            space._xdst, space._xcost, space._pidx[sv], sk, sd,
-            np.concatenate([sedge.reshape(-1, 2), sself]), c,
-            bool(np.any(c != c[0])), _MODES[mode], width, nbuckets, space._pidx,
-            scratch["vs"], scratch["pdir"], scratch["ld"], scratch["li"],
-            scratch["la"], scratch["pnext"], scratch["head"], g_site, owner, dist, direc,
-            coherence,
-        )
-        if pops >= 0:
-            break
-        _grow_labels(space)
-        scratch = _scratch(space, nbuckets)
+    dirs = np.concatenate([sedge.reshape(-1, 2), sself])
+    average = _MODES[mode]
+    layout = (space._remap, space._emask, space._poff, space._crow, space._ctab, space._xdst, space._xcost)
+    if np.all(c == c[0]):
+        # equal offsets: plain geodesic Voronoi, one label per vertex
+        if n >= 1 << 20:
+            raise ValueError(f"at most {(1 << 20) - 1} robots are supported, got {n}")
+        while True:
+            pops = voronoi_sweep(
+                *layout, space._pidx[sv], sk, sd, dirs, average, width, nbuckets, space._pidx,
+                scratch["vd"], scratch["vk"], scratch["vf"], scratch["vs"], scratch["ld"],
+                scratch["lv"], scratch["lc"], scratch["pnext"], scratch["head"], g_site,
+                owner, dist, direc, coherence,
+            )
+            if pops >= 0:
+                break
+            _grow_labels(space)
+            scratch = _scratch(space, nbuckets)
+    else:
+        while True:
+            pops = power_voronoi_sweep(
+                *layout, space._pidx[sv], sk, sd, dirs, c, True, average, width, nbuckets,
+                space._pidx, scratch["vs"], scratch["pdir"], scratch["ld"], scratch["li"],
+                scratch["la"], scratch["pnext"], scratch["head"], g_site, owner, dist, direc,
+                coherence,
+            )
+            if pops >= 0:
+                break
+            _grow_labels(space)
+            scratch = _scratch(space, nbuckets)
     return Tessellation(
         owner=owner, distance=dist, direction=direc, coherence=coherence, sites=p,
         offsets=c, site_vertices=np.asarray(site_v), site_metric=g_site, pops=int(pops),
