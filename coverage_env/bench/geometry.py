@@ -112,7 +112,7 @@ def _cases(quick: bool):
     shared = Path(__file__).resolve().parents[2].parent / "shared" / "maps" / "willow"
     if shared.is_dir() and not quick:
         try:
-            willow = load_map(shared / "willow.yaml", keep_largest=True)
+            willow = load_map(shared, keep_largest=True)
             sp = GridSpace.plane(willow.free, willow.resolution)
             sites = _free_points(sp, [[0.3, 0.3], [0.7, 0.3], [0.3, 0.7], [0.7, 0.7]])
             cases.append((f"willow {willow.shape[0]}x{willow.shape[1]}, 4 robots", sp, sites))
