@@ -57,6 +57,7 @@ _AC, _AX, _AY, _AE = 4, 5, 6, 7
 # The first-edge code indexes ``dirs``: ``s * (K + 1) + j`` for slot j out of seed s, then
 # ``S * (K + 1) + s`` for seed s itself (a root label).
 _LV, _LK, _LF = 0, 1, 2
+_LC, _LE, _LX, _LY = 0, 1, 2, 3  # columns of ``la``
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -158,10 +159,10 @@ def power_voronoi_sweep(
         li[node, _LV] = w
         li[node, _LK] = seed_k[s]
         li[node, _LF] = root0 + s
-        la[node, _AC] = 1.0
-        la[node, _AE] = 0.0
-        la[node, _AX] = dirs[root0 + s, 0]
-        la[node, _AY] = dirs[root0 + s, 1]
+        la[node, _LC] = 1.0
+        la[node, _LE] = 0.0
+        la[node, _LX] = dirs[root0 + s, 0]
+        la[node, _LY] = dirs[root0 + s, 1]
         b = np.int64(nd * inv_w)
         if b < cur:
             cur = b
@@ -203,10 +204,10 @@ def power_voronoi_sweep(
                     sx = vs[v, _AX]
                     sy = vs[v, _AY]
                 else:
-                    c = la[node, _AC]
-                    e = la[node, _AE]
-                    sx = la[node, _AX]
-                    sy = la[node, _AY]
+                    c = la[node, _LC]
+                    e = la[node, _LE]
+                    sx = la[node, _LX]
+                    sy = la[node, _LY]
             else:
                 c = 1.0
                 e = 0.0
@@ -311,10 +312,10 @@ def power_voronoi_sweep(
                 li[nn, _LK] = k
                 li[nn, _LF] = ccode
                 if average:
-                    la[nn, _AC] = cc
-                    la[nn, _AE] = ce
-                    la[nn, _AX] = csx
-                    la[nn, _AY] = csy
+                    la[nn, _LC] = cc
+                    la[nn, _LE] = ce
+                    la[nn, _LX] = csx
+                    la[nn, _LY] = csy
                 bpos = np.int64(nd * inv_w) & mask
                 pnext[nn] = head[bpos]
                 head[bpos] = nn
