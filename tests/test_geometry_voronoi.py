@@ -217,6 +217,31 @@ def test_path_counts_do_not_overflow_on_large_grids():
     assert np.degrees(np.arccos(true @ t.direction[far])) < 7.0  # the flat-grid max error
 
 
+@pytest.mark.parametrize("offsets", [None, [0.0, -0.02, -0.05]])
+def test_sweeps_grow_their_work_arrays_and_give_the_same_answer(offsets):
+    """Start from one-entry buckets and a four-label pool: the sweep reports overflow,
+    the caller doubles the arrays and reruns until it fits, with the same result."""
+    free = np.ones((60, 70), bool)
+    free[20:45, 30:34] = False
+    s = GridSpace.plane(free, cell_size=1.0 / 60)
+    sites = [[0.2, 0.3], [0.8, 0.9], [0.5, 0.1]]
+    ref = geodesic_voronoi(s, sites, offsets)
+    small = GridSpace.plane(free, cell_size=1.0 / 60)
+    geodesic_voronoi(small, sites, offsets)  # builds the scratch arrays
+    sc = small._scratch
+    sc["bcap"] = 1
+    sc["bq"] = np.empty((sc["bq"].shape[0], 1), dtype=np.int32)
+    for key in ("ld", "li", "la", "fstack"):
+        sc[key] = sc[key][:4].copy()
+    t = geodesic_voronoi(small, sites, offsets)
+    assert sc["bq"].shape[1] > 1
+    if offsets is not None:
+        assert sc["ld"].shape[0] > 4
+    np.testing.assert_array_equal(t.owner, ref.owner)
+    np.testing.assert_array_equal(t.distance, ref.distance)
+    np.testing.assert_array_equal(t.direction, ref.direction)
+
+
 # ---------------------------------------------------------------- input validation
 @pytest.mark.parametrize(
     "sites, offsets, message",

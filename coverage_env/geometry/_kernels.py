@@ -1,24 +1,26 @@
 """Compiled kernels of the geometry layer (numba).
 
-One kernel, :func:`power_voronoi_sweep`: a multi-source, multi-label Dijkstra over a
-fixed-degree neighbour table, with a circular bucket queue (Dial's algorithm).
+Two sweeps over a fixed-degree neighbour table with a circular bucket queue (Dial's
+algorithm): :func:`voronoi_sweep`, the multi-source Dijkstra for equal offsets (one label
+per vertex), and :func:`power_voronoi_sweep`, its multi-label form for exact power cells;
+and :func:`cell_sums`, the per-cell integrals of the coverage functional.
 
 Why the pieces are as they are
 ------------------------------
 * **Implicit grid.**  Vertices live in a padded flat array (two ghost cells each side);
-  neighbours are ``v + offset[j]``, remapped through ``remap`` (``-1`` for obstacles,
-  the wrapped cell for periodic ghosts); ``emask[v]`` holds one bit per existing edge (no
-  corner cutting), and edge costs come from a deduplicated table ``ctab[crow[v], j]``
-  (one row for the plane, one per grid row for the sphere and torus).  What a relaxation
-  touches per vertex is a few bytes, which is what makes the sweep fast: the big
-  per-vertex tables of a general graph miss the cache once per vertex.
+  neighbours are ``v + offset[j]`` (through ``remap`` only where an axis wraps: the
+  wrapped cell for periodic ghosts); ``emask[v]`` holds one bit per existing edge (no
+  corner cutting, no edge into an obstacle), and edge costs come from a deduplicated table
+  ``ctab[crow[v], j]`` (one row for the plane, one per grid row for the sphere and torus).
+  What a relaxation touches per vertex is a few bytes, which is what makes the sweep fast:
+  the big per-vertex tables of a general graph miss the cache once per vertex.
 * **Bucket queue.**  With a bucket width ``W`` no larger than the smallest edge cost, a
   label popped from bucket ``b`` cannot be improved by any label of bucket ``b`` (every
   edge adds at least ``W``), so buckets may be emptied in any order and distances are
   exact.  ``B = floor(max_edge / W) + 2`` circular buckets suffice because a relaxation
-  moves a label at most ``max_edge`` ahead.  Buckets are singly linked lists threaded
-  through a label pool with a free list; the pool grows on demand (the kernel reports
-  overflow and the caller retries with a larger pool).
+  moves a label at most ``max_edge`` ahead.  Each bucket is a plain array of entries read
+  front to back (no linked list: no dependent loads); buckets and the label pool grow on
+  demand (the kernel reports overflow and the caller retries with more room).
 * **Exact power cells.**  Robot ``k`` owns vertex ``q`` if it minimises
   ``d_k(q)^2 + c_k`` (ties: lowest ``k``).  A single label per vertex keyed on that power
   is wrong (a cell can swallow its neighbours' sites); so labels are per (vertex, robot)
@@ -84,6 +86,7 @@ def _accumulate(rec, w, base, cc, ce, csx, csy):
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def power_voronoi_sweep(
+    wrap,  # bool: neighbours go through ``remap`` (periodic ghosts); else v + poff[j]
     remap,  # (Np,) int32 padded index -> padded index of the vertex there, -1 = none
     emask,  # (Np,) int32 bit j: edge slot j exists (bit K: the extra edge)
     poff,  # (K,) int64 padded-index offset of each slot
@@ -106,19 +109,22 @@ def power_voronoi_sweep(
     ld,  # scratch (capacity,) float64 label distance
     li,  # scratch (capacity, 3) int32 label vertex, robot, first-edge code
     la,  # scratch (capacity, 4) float64 label path count, exponent, direction (averaging)
-    pnext,  # scratch (capacity,) int32
-    head,  # scratch (nbuckets,) int32
+    fstack,  # scratch (capacity,) int32 free labels
+    bq,  # scratch (nbuckets, bucket capacity) int32 labels in each bucket
+    bn,  # scratch (nbuckets,) int64 bucket lengths
     site_metric,  # (n, 2, 2) float64 metric at each robot
     owner,  # out (N,) int32
     dist,  # out (N,) float64
     direction,  # out (N, 2) float64 unit in the owner's metric (zero where undefined)
     coherence,  # out (N,) float64 length of the averaged metric-unit vector
 ):
-    """Run the sweep; return the number of labels popped, or -1 if the pool overflowed."""
+    """Run the sweep; return the number of labels popped, -1 if a bucket overflowed or
+    -2 if the label pool did (the caller grows it and retries)."""
     n_k = poff.shape[0]
     n_slots = n_k + 1  # first-edge codes always reserve the extra slot
     n_loop = n_k + 1 if xdst.shape[0] > 1 else n_k
     capacity = ld.shape[0]
+    bcap = bq.shape[1]
     n_seed = seed_v.shape[0]
     root0 = n_seed * n_slots
     tol = 1e-10
@@ -130,10 +136,9 @@ def power_voronoi_sweep(
         vs[v, _SD] = np.inf
         vs[v, _SK] = -1.0
         vs[v, _OW] = -1.0
-    for b in range(nbuckets):
-        head[b] = -1
+    bn[:] = 0
     top = 0
-    free_head = -1
+    nfree = 0
     live = 0
     cur = np.int64(1) << 62
 
@@ -152,7 +157,7 @@ def power_voronoi_sweep(
                 continue
             replace = nd <= sd and (npw < sp or (npw == sp and kf < sk))
         if top == capacity:
-            return -1
+            return -2
         node = top
         top += 1
         ld[node] = nd
@@ -167,8 +172,10 @@ def power_voronoi_sweep(
         if b < cur:
             cur = b
         pos = b & mask
-        pnext[node] = head[pos]
-        head[pos] = node
+        if bn[pos] == bcap:
+            return -1
+        bq[pos, bn[pos]] = node
+        bn[pos] += 1
         live += 1
         if replace:
             vs[w, _SK] = kf
@@ -182,21 +189,38 @@ def power_voronoi_sweep(
     pops = 0
     while live > 0:
         pos = cur & mask
-        node = head[pos]
-        if node < 0:
-            cur += 1
+        cnt = bn[pos]
+        cur += 1
+        if cnt == 0:
             continue
-        head[pos] = -1
-        while node >= 0:
-            nxt = pnext[node]
-            live -= 1
-            pops += 1
+        bn[pos] = 0  # relaxations land in later buckets: this one is not appended to
+        live -= cnt
+        for t in range(cnt):
+            node = np.int64(bq[pos, t])
             d = ld[node]
             v = np.int64(li[node, _LV])
             k = np.int64(li[node, _LK])
             kf = np.float64(k)
             code = np.int64(li[node, _LF])
             root = code - root0
+            ck = offsets[k]
+            p = d * d + ck
+            # a label the vertex's pending label dominates propagates nothing: the pending
+            # one (queued, or already propagated) covers everything it could reach
+            sk = vs[v, _SK]
+            if sk == kf:
+                if vs[v, _SD] < d - tol * d:
+                    fstack[nfree] = node
+                    nfree += 1
+                    continue  # superseded by a shorter label of the same robot
+            elif sk >= 0:
+                sd = vs[v, _SD]
+                sp = sd * sd + offsets[np.int64(sk)]
+                if sd <= d and (sp < p or (sp == p and sk < kf)):
+                    fstack[nfree] = node
+                    nfree += 1
+                    continue
+            pops += 1
             if average:
                 if vs[v, _SK] == kf and vs[v, _SD] == d:
                     c = vs[v, _AC]
@@ -213,12 +237,9 @@ def power_voronoi_sweep(
                 e = 0.0
                 sx = dirs[code, 0]
                 sy = dirs[code, 1]
-            pnext[node] = free_head  # recycle: its fields are read
-            free_head = node
-            node = nxt
+            fstack[nfree] = node  # recycle: its fields are read
+            nfree += 1
 
-            ck = offsets[k]
-            p = d * d + ck
             o = vs[v, _OW]
             if o >= 0:
                 od = vs[v, _OD]
@@ -243,7 +264,9 @@ def power_voronoi_sweep(
                 if not (m >> j) & 1:
                     continue
                 if j < n_k:
-                    w = np.int64(remap[v + poff[j]])
+                    w = v + poff[j]
+                    if wrap:
+                        w = np.int64(remap[w])
                     nd = d + ctab[row, j]
                 else:
                     w = np.int64(xdst[v])
@@ -299,12 +322,12 @@ def power_voronoi_sweep(
                         if sd <= nd and (sp < npw or (sp == npw and sk <= kf)):
                             continue
                         replace = nd <= sd and (npw < sp or (npw == sp and kf < sk))
-                if free_head >= 0:
-                    nn = free_head
-                    free_head = pnext[nn]
+                if nfree > 0:
+                    nfree -= 1
+                    nn = np.int64(fstack[nfree])
                 else:
                     if top == capacity:
-                        return -1
+                        return -2
                     nn = top
                     top += 1
                 ld[nn] = nd
@@ -317,8 +340,10 @@ def power_voronoi_sweep(
                     la[nn, _LX] = csx
                     la[nn, _LY] = csy
                 bpos = np.int64(nd * inv_w) & mask
-                pnext[nn] = head[bpos]
-                head[bpos] = nn
+                if bn[bpos] == bcap:
+                    return -1
+                bq[bpos, bn[bpos]] = nn
+                bn[bpos] += 1
                 live += 1
                 if replace:
                     vs[w, _SK] = kf
@@ -357,15 +382,17 @@ def power_voronoi_sweep(
 # Equal offsets: the plain geodesic Voronoi, with the few bytes per vertex of a textbook
 # Dial's algorithm.  ``vd`` holds inf (new), the tentative distance d >= 0 (queued) or
 # -d - 1 (settled), so one comparison prunes longer and settled targets alike; ``vk`` the
-# robot of the tentative (then final) label, ``vf`` the first-edge code of the settled
-# label; ``av`` the path-average accumulators (count, direction x, y, count exponent),
-# touched only with ``average``.  Labels in the pool carry distance, vertex and the packed
-# (first-edge code, robot); a label whose distance is no longer its vertex's is stale.
-_KBITS = 20  # robot index bits in a packed label
+# robot and ``vf`` the first-edge code of the tentative (then final) label; ``av`` the
+# path-average accumulators (count, direction x, y, count exponent), touched only with
+# ``average``.  A bucket is a plain array of vertex indices (``bq[b, :bn[b]]``): a vertex
+# is queued each time its distance improves and settled by its first entry to come up
+# (later ones see it settled), so an entry needs no fields of its own and a bucket is read
+# front to back.  A lower robot index that ties a queued vertex takes it over in place.
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def voronoi_sweep(
+    wrap,  # bool: neighbours go through ``remap`` (periodic ghosts); else v + poff[j]
     remap,  # (Np,) int32 padded index -> padded index of the vertex there, -1 = none
     emask,  # (Np,) int32 bit j: edge slot j exists (bit K: the extra edge)
     poff,  # (K,) int64 padded-index offset of each slot
@@ -384,12 +411,9 @@ def voronoi_sweep(
     vd,  # scratch (Np,) float64
     vk,  # scratch (Np,) int32
     vf,  # scratch (Np,) int32
-    av,  # scratch (Np, >= 4) float64
-    ld,  # scratch (capacity,) float64 label distance
-    lv,  # scratch (capacity,) int32 label vertex
-    lc,  # scratch (capacity,) int64 label (code << _KBITS) | robot
-    pnext,  # scratch (capacity,) int32
-    head,  # scratch (nbuckets,) int32
+    av,  # scratch (Np, 4) float64
+    bq,  # scratch (nbuckets, capacity) int32 bucket entries
+    bn,  # scratch (nbuckets,) int64 bucket lengths
     site_metric,  # (n, 2, 2) float64 metric at each robot
     owner,  # out (N,) int32
     dist,  # out (N,) float64
@@ -397,23 +421,18 @@ def voronoi_sweep(
     coherence,  # out (N,) float64 length of the averaged metric-unit vector
 ):
     """Multi-source Dijkstra for equal power offsets; returns the vertices settled, or -1
-    if the label pool overflowed (the caller grows it and retries)."""
+    if a bucket overflowed (the caller grows the buckets and retries)."""
     n_k = poff.shape[0]
     n_slots = n_k + 1
     n_loop = n_k + 1 if xdst.shape[0] > 1 else n_k
     root0 = seed_v.shape[0] * n_slots
-    kmask = (np.int64(1) << _KBITS) - 1
-    capacity = ld.shape[0]
+    capacity = bq.shape[1]
     tol = 1e-10
     inv_w = 1.0 / width
     mask = nbuckets - 1
-    for i in range(pidx.shape[0]):
-        vd[pidx[i]] = np.inf
-    for b in range(nbuckets):
-        head[b] = -1
+    vd[:] = np.inf
+    bn[:] = 0
     cur = np.int64(1) << 62
-    top = 0
-    free_head = -1
     live = 0
     for s in range(seed_v.shape[0]):
         v = seed_v[s]
@@ -422,54 +441,42 @@ def voronoi_sweep(
         sd = vd[v]
         if nd > sd + tol * nd or (nd >= sd - tol * nd and not k < vk[v]):
             continue
-        if top == capacity:
+        b = np.int64(nd * inv_w)
+        pos = b & mask
+        if bn[pos] == capacity:
             return -1
-        node = top
-        top += 1
+        bq[pos, bn[pos]] = v
+        bn[pos] += 1
+        live += 1
+        if b < cur:
+            cur = b
         vd[v] = nd
         vk[v] = k
+        vf[v] = root0 + s
         if average:
             av[v, 0] = 1.0
             av[v, 1] = dirs[root0 + s, 0]
             av[v, 2] = dirs[root0 + s, 1]
             av[v, 3] = 0.0
-        ld[node] = nd
-        lv[node] = v
-        lc[node] = ((root0 + s) << _KBITS) | k
-        b = np.int64(nd * inv_w)
-        if b < cur:
-            cur = b
-        pos = b & mask
-        pnext[node] = head[pos]
-        head[pos] = node
-        live += 1
 
     settled = 0
     while live > 0:
         pos = cur & mask
-        node = head[pos]
-        if node < 0:
-            cur += 1
+        cnt = bn[pos]
+        cur += 1
+        if cnt == 0:
             continue
-        head[pos] = -1
-        while node >= 0:  # relaxations land in later buckets: this list stays intact
-            nxt = pnext[node]
-            live -= 1
-            d = ld[node]
-            v = np.int64(lv[node])
-            packed = lc[node]
-            pnext[node] = free_head
-            free_head = node
-            node = nxt
-            if d != vd[v]:
-                continue  # stale (superseded, or the vertex is settled)
-            k = packed & kmask
-            if k != vk[v]:
-                continue  # a tie taken over by a lower robot index
-            code = packed >> _KBITS
+        bn[pos] = 0  # relaxations land in later buckets: this one is not appended to
+        live -= cnt
+        for t in range(cnt):
+            v = np.int64(bq[pos, t])
+            d = vd[v]
+            if d < 0.0:
+                continue  # settled by an earlier entry
+            k = np.int64(vk[v])
+            code = np.int64(vf[v])
             settled += 1
             vd[v] = -d - 1.0
-            vf[v] = code
             root = code - root0
             c = 1.0
             e = 0.0
@@ -485,22 +492,23 @@ def voronoi_sweep(
                     sx *= 1.0 / _TWO64
                     sy *= 1.0 / _TWO64
                     e += 64.0
-                    av[v, 0] = c
-                    av[v, 1] = sx
-                    av[v, 2] = sy
-                    av[v, 3] = e
             m = np.int64(emask[v])
             row = crow[v]
             for j in range(n_loop):
                 if not (m >> j) & 1:
                     continue
                 if j < n_k:
-                    w = np.int64(remap[v + poff[j]])
+                    w = v + poff[j]
+                    if wrap:
+                        w = np.int64(remap[w])
+                    sd = vd[w]
+                    if sd < 0.0:
+                        continue  # settled (most neighbours behind the front)
                     nd = d + ctab[row, j]
                 else:
                     w = np.int64(xdst[v])
+                    sd = vd[w]
                     nd = d + xcost[v]
-                sd = vd[w]
                 slack = tol * nd
                 if nd > sd + slack:
                     continue  # longer, or settled
@@ -518,17 +526,19 @@ def voronoi_sweep(
                         continue
                     if not k < vk[w]:
                         continue  # lowest index wins ties
-                    nd = sd  # the lower index takes it over at the same distance
-                if free_head >= 0:
-                    nn = free_head
-                    free_head = pnext[nn]
+                    vk[w] = k  # the lower index takes it over, queued as it is
+                    vf[w] = ccode
                 else:
-                    if top == capacity:
+                    bp = np.int64(nd * inv_w) & mask
+                    nb = bn[bp]
+                    if nb == capacity:
                         return -1
-                    nn = top
-                    top += 1
-                vd[w] = nd
-                vk[w] = k
+                    bq[bp, nb] = w
+                    bn[bp] = nb + 1
+                    live += 1
+                    vd[w] = nd
+                    vk[w] = k
+                    vf[w] = ccode
                 if average:
                     if root >= 0:
                         av[w, 0] = 1.0
@@ -540,14 +550,6 @@ def voronoi_sweep(
                         av[w, 1] = sx
                         av[w, 2] = sy
                         av[w, 3] = e
-                ld[nn] = nd
-                lv[nn] = w
-                lc[nn] = (ccode << _KBITS) | k
-                bp = np.int64(nd * inv_w) & mask
-                pnext[nn] = head[bp]
-                head[bp] = nn
-                live += 1
-        cur += 1
 
     for i in range(pidx.shape[0]):
         v = pidx[i]

@@ -181,23 +181,31 @@ def _scratch(space: GridSpace, nbuckets: int) -> dict:
         sc.update(
             vs=np.empty((n_pad, 8)), pdir=np.empty((n_pad, 2)),
             vd=np.empty(n_pad), vk=np.empty(n_pad, dtype=np.int32), vf=np.empty(n_pad, dtype=np.int32),
+            av=np.empty((n_pad, 4)),
             ld=np.empty(cap), li=np.empty((cap, 3), dtype=np.int32), la=np.empty((cap, 4)),
-            lv=np.empty(cap, dtype=np.int32), lc=np.empty(cap, dtype=np.int64),
-            pnext=np.empty(cap, dtype=np.int32), head=np.empty(0, dtype=np.int32),
+            fstack=np.empty(cap, dtype=np.int32), bq=np.empty((0, 0), dtype=np.int32),
+            bn=np.empty(0, dtype=np.int64), bcap=0,
         )
-    if sc["head"].shape[0] < nbuckets:
-        sc["head"] = np.empty(nbuckets, dtype=np.int32)
+    if sc["bq"].shape[0] != nbuckets or sc["bq"].shape[1] < sc["bcap"]:
+        # a bucket holds the entries of one band of distances, W wide: a few wavefronts'
+        # worth; start at twice an even share and double on overflow
+        bcap = max(sc["bcap"], 1024, 2 * (space.n_vertices // nbuckets))
+        sc["bcap"] = bcap
+        sc["bq"] = np.empty((nbuckets, bcap), dtype=np.int32)
+        sc["bn"] = np.empty(nbuckets, dtype=np.int64)
     return sc
 
 
-def _grow_labels(space: GridSpace) -> None:
+def _grow(space: GridSpace, code: int) -> None:
+    """Make room after a sweep reported overflow: -1 buckets, -2 the label pool."""
     sc = space._scratch
-    cap = 2 * sc["ld"].shape[0]
-    sc.update(
-        ld=np.empty(cap), li=np.empty((cap, 3), dtype=np.int32), la=np.empty((cap, 4)),
-        lv=np.empty(cap, dtype=np.int32), lc=np.empty(cap, dtype=np.int64),
-        pnext=np.empty(cap, dtype=np.int32),
-    )
+    if code == -1:
+        sc["bcap"] = 2 * sc["bq"].shape[1]
+        sc["bq"] = np.empty((sc["bq"].shape[0], sc["bcap"]), dtype=np.int32)
+    else:
+        cap = 2 * sc["ld"].shape[0]
+        sc.update(ld=np.empty(cap), li=np.empty((cap, 3), dtype=np.int32), la=np.empty((cap, 4)),
+                  fstack=np.empty(cap, dtype=np.int32))
 
 
 def geodesic_voronoi(
@@ -265,34 +273,27 @@ def geodesic_voronoi(
     scratch = _scratch(space, nbuckets)
     dirs = np.concatenate([sedge.reshape(-1, 2), sself])
     average = _MODES[mode]
-    layout = (space._remap, space._emask, space._poff, space._crow, space._ctab, space._xdst, space._xcost)
-    if np.all(c == c[0]):
-        # equal offsets: plain geodesic Voronoi, one label per vertex
-        if n >= 1 << 20:
-            raise ValueError(f"at most {(1 << 20) - 1} robots are supported, got {n}")
-        while True:
+    wrap = bool(space.periodic[0] or space.periodic[1])
+    layout = (wrap, space._remap, space._emask, space._poff, space._crow, space._ctab, space._xdst, space._xcost)
+    equal = bool(np.all(c == c[0]))
+    while True:
+        if equal:  # plain geodesic Voronoi, one label per vertex
             pops = voronoi_sweep(
                 *layout, space._pidx[sv], sk, sd, dirs, average, width, nbuckets, space._pidx,
-                scratch["vd"], scratch["vk"], scratch["vf"], scratch["vs"], scratch["ld"],
-                scratch["lv"], scratch["lc"], scratch["pnext"], scratch["head"], g_site,
-                owner, dist, direc, coherence,
+                scratch["vd"], scratch["vk"], scratch["vf"], scratch["av"], scratch["bq"],
+                scratch["bn"], g_site, owner, dist, direc, coherence,
             )
-            if pops >= 0:
-                break
-            _grow_labels(space)
-            scratch = _scratch(space, nbuckets)
-    else:
-        while True:
+        else:
             pops = power_voronoi_sweep(
                 *layout, space._pidx[sv], sk, sd, dirs, c, True, average, width, nbuckets,
                 space._pidx, scratch["vs"], scratch["pdir"], scratch["ld"], scratch["li"],
-                scratch["la"], scratch["pnext"], scratch["head"], g_site, owner, dist, direc,
-                coherence,
+                scratch["la"], scratch["fstack"], scratch["bq"], scratch["bn"], g_site, owner,
+                dist, direc, coherence,
             )
-            if pops >= 0:
-                break
-            _grow_labels(space)
-            scratch = _scratch(space, nbuckets)
+        if pops >= 0:
+            break
+        _grow(space, pops)
+        scratch = _scratch(space, nbuckets)
     return Tessellation(
         owner=owner, distance=dist, direction=direc, coherence=coherence, sites=p,
         offsets=c, site_vertices=np.asarray(site_v), site_metric=g_site, pops=int(pops),
