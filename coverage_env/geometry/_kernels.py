@@ -50,11 +50,12 @@ __all__ = ["power_voronoi_sweep", "voronoi_sweep"]
 _TWO64 = 18446744073709551616.0  # 2**64
 
 
-# per-vertex record, one 64-byte cache line: settled owner's distance, pending label's
-# distance, owner, pending robot, then the pending label's path-average accumulators:
-# count, summed direction (x, y), count exponent
+# per-vertex record of the power sweep, 32 bytes (what a relaxation reads of its target):
+# settled owner's distance, pending label's distance, owner, pending robot.  The pending
+# label's path-average accumulators live apart, in ``av`` (touched only with averaging):
+# count, summed direction (x, y), count exponent -- the layout both sweeps share.
 _OD, _SD, _OW, _SK = 0, 1, 2, 3
-_AC, _AX, _AY, _AE = 4, 5, 6, 7
+_AC, _AX, _AY, _AE = 0, 1, 2, 3
 # label record: ld distance; li vertex, robot, first-edge code; la count, exponent, direction.
 # The first-edge code indexes ``dirs``: ``s * (K + 1) + j`` for slot j out of seed s, then
 # ``S * (K + 1) + s`` for seed s itself (a root label).
@@ -99,12 +100,12 @@ def power_voronoi_sweep(
     seed_d,  # (S,) float64 initial distance
     dirs,  # (S * (K + 1) + S, 2) float64 first-edge directions, then seed directions
     offsets,  # (n,) float64 power offsets c_k
-    power,  # bool: offsets differ (per-robot labels needed); else the one-test fast path
     average,  # bool: path-count-averaged directions
     width,  # float64 bucket width (<= min edge cost)
     nbuckets,  # int64, a power of two
     pidx,  # (N,) int64 padded index of each vertex (output order)
-    vs,  # scratch (Np, 8) float64 per-vertex records
+    vs,  # scratch (Np, 4) float64 per-vertex records
+    av,  # scratch (Np, 4) float64 pending labels' path-average accumulators
     pdir,  # scratch (Np, 2) float64
     ld,  # scratch (capacity,) float64 label distance
     li,  # scratch (capacity, 3) int32 label vertex, robot, first-edge code
@@ -181,10 +182,10 @@ def power_voronoi_sweep(
             vs[w, _SK] = kf
             vs[w, _SD] = nd
             if average:
-                vs[w, _AC] = 1.0
-                vs[w, _AX] = dirs[root0 + s, 0]
-                vs[w, _AY] = dirs[root0 + s, 1]
-                vs[w, _AE] = 0.0
+                av[w, _AC] = 1.0
+                av[w, _AX] = dirs[root0 + s, 0]
+                av[w, _AY] = dirs[root0 + s, 1]
+                av[w, _AE] = 0.0
 
     pops = 0
     while live > 0:
@@ -223,10 +224,10 @@ def power_voronoi_sweep(
             pops += 1
             if average:
                 if vs[v, _SK] == kf and vs[v, _SD] == d:
-                    c = vs[v, _AC]
-                    e = vs[v, _AE]
-                    sx = vs[v, _AX]
-                    sy = vs[v, _AY]
+                    c = av[v, _AC]
+                    e = av[v, _AE]
+                    sx = av[v, _AX]
+                    sy = av[v, _AY]
                 else:
                     c = la[node, _LC]
                     e = la[node, _LE]
@@ -284,44 +285,31 @@ def power_voronoi_sweep(
                     csx = sx
                     csy = sy
                 replace = True
-                if not power:
-                    # equal offsets: power order is distance order, so one test prunes
-                    sd = vs[w, _SD]
-                    slack = tol * nd
-                    if nd > sd + slack:
-                        continue
-                    if nd >= sd - slack:  # a tie with the pending label
-                        if average and vs[w, _SK] == kf and vs[w, _OW] < 0:
-                            _accumulate(vs, w, _AC, cc, ce, csx, csy)
+                ow = vs[w, _OW]
+                if ow >= 0:
+                    wd = vs[w, _OD]
+                    if wd <= nd:
+                        if ow == kf:
                             continue
-                        if not kf < vs[w, _SK]:
-                            continue  # the pending label keeps it (lowest index wins ties)
-                else:
-                    ow = vs[w, _OW]
-                    if ow >= 0:
-                        wd = vs[w, _OD]
-                        if wd <= nd:
-                            if ow == kf:
-                                continue
-                            op = wd * wd + offsets[np.int64(ow)]
-                            npw = nd * nd + ck
-                            if op < npw or (op == npw and ow <= kf):
-                                continue
-                    sk = vs[w, _SK]
-                    if sk == kf:
-                        sd = vs[w, _SD]
-                        if average and abs(nd - sd) <= tol * nd:
-                            _accumulate(vs, w, _AC, cc, ce, csx, csy)
-                            continue
-                        if sd <= nd + tol * nd:
-                            continue  # no shorter (rounding-level differences are ties)
-                    elif sk >= 0:
-                        sd = vs[w, _SD]
-                        sp = sd * sd + offsets[np.int64(sk)]
+                        op = wd * wd + offsets[np.int64(ow)]
                         npw = nd * nd + ck
-                        if sd <= nd and (sp < npw or (sp == npw and sk <= kf)):
+                        if op < npw or (op == npw and ow <= kf):
                             continue
-                        replace = nd <= sd and (npw < sp or (npw == sp and kf < sk))
+                sk = vs[w, _SK]
+                if sk == kf:
+                    sd = vs[w, _SD]
+                    if average and abs(nd - sd) <= tol * nd:
+                        _accumulate(av, w, _AC, cc, ce, csx, csy)
+                        continue
+                    if sd <= nd + tol * nd:
+                        continue  # no shorter (rounding-level differences are ties)
+                elif sk >= 0:
+                    sd = vs[w, _SD]
+                    sp = sd * sd + offsets[np.int64(sk)]
+                    npw = nd * nd + ck
+                    if sd <= nd and (sp < npw or (sp == npw and sk <= kf)):
+                        continue
+                    replace = nd <= sd and (npw < sp or (npw == sp and kf < sk))
                 if nfree > 0:
                     nfree -= 1
                     nn = np.int64(fstack[nfree])
@@ -349,10 +337,10 @@ def power_voronoi_sweep(
                     vs[w, _SK] = kf
                     vs[w, _SD] = nd
                     if average:
-                        vs[w, _AC] = cc
-                        vs[w, _AX] = csx
-                        vs[w, _AY] = csy
-                        vs[w, _AE] = ce
+                        av[w, _AC] = cc
+                        av[w, _AX] = csx
+                        av[w, _AY] = csy
+                        av[w, _AE] = ce
     for i in range(pidx.shape[0]):
         v = pidx[i]
         o = vs[v, _OW]
@@ -454,10 +442,10 @@ def voronoi_sweep(
         vk[v] = k
         vf[v] = root0 + s
         if average:
-            av[v, 0] = 1.0
-            av[v, 1] = dirs[root0 + s, 0]
-            av[v, 2] = dirs[root0 + s, 1]
-            av[v, 3] = 0.0
+            av[v, _AC] = 1.0
+            av[v, _AX] = dirs[root0 + s, 0]
+            av[v, _AY] = dirs[root0 + s, 1]
+            av[v, _AE] = 0.0
 
     settled = 0
     while live > 0:
@@ -483,10 +471,10 @@ def voronoi_sweep(
             sx = 0.0
             sy = 0.0
             if average:
-                c = av[v, 0]
-                sx = av[v, 1]
-                sy = av[v, 2]
-                e = av[v, 3]
+                c = av[v, _AC]
+                sx = av[v, _AX]
+                sy = av[v, _AY]
+                e = av[v, _AE]
                 if c >= _TWO64:
                     c *= 1.0 / _TWO64
                     sx *= 1.0 / _TWO64
@@ -520,9 +508,9 @@ def voronoi_sweep(
                     if k == vk[w]:
                         if average:
                             if root >= 0:
-                                _accumulate(av, w, 0, 1.0, 0.0, dirs[ccode, 0], dirs[ccode, 1])
+                                _accumulate(av, w, _AC, 1.0, 0.0, dirs[ccode, 0], dirs[ccode, 1])
                             else:
-                                _accumulate(av, w, 0, c, e, sx, sy)
+                                _accumulate(av, w, _AC, c, e, sx, sy)
                         continue
                     if not k < vk[w]:
                         continue  # lowest index wins ties
@@ -541,15 +529,15 @@ def voronoi_sweep(
                     vf[w] = ccode
                 if average:
                     if root >= 0:
-                        av[w, 0] = 1.0
-                        av[w, 1] = dirs[ccode, 0]
-                        av[w, 2] = dirs[ccode, 1]
-                        av[w, 3] = 0.0
+                        av[w, _AC] = 1.0
+                        av[w, _AX] = dirs[ccode, 0]
+                        av[w, _AY] = dirs[ccode, 1]
+                        av[w, _AE] = 0.0
                     else:
-                        av[w, 0] = c
-                        av[w, 1] = sx
-                        av[w, 2] = sy
-                        av[w, 3] = e
+                        av[w, _AC] = c
+                        av[w, _AX] = sx
+                        av[w, _AY] = sy
+                        av[w, _AE] = e
 
     for i in range(pidx.shape[0]):
         v = pidx[i]
@@ -569,8 +557,8 @@ def voronoi_sweep(
             direction[i, 1] = dirs[code, 1]
             coherence[i] = 1.0 if dirs[code, 0] != 0.0 or dirs[code, 1] != 0.0 else 0.0
             continue
-        zx = av[v, 1] / av[v, 0]
-        zy = av[v, 2] / av[v, 0]
+        zx = av[v, _AX] / av[v, _AC]
+        zy = av[v, _AY] / av[v, _AC]
         q = (site_metric[ko, 0, 0] * zx * zx + 2.0 * site_metric[ko, 0, 1] * zx * zy
              + site_metric[ko, 1, 1] * zy * zy)
         if q > 0.0:

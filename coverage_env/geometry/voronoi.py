@@ -179,7 +179,7 @@ def _scratch(space: GridSpace, nbuckets: int) -> dict:
         n_pad = space._n_pad
         cap = 2 * space.n_vertices + 64
         sc.update(
-            vs=np.empty((n_pad, 8)), pdir=np.empty((n_pad, 2)),
+            vs=np.empty((n_pad, 4)), pdir=np.empty((n_pad, 2)),
             vd=np.empty(n_pad), vk=np.empty(n_pad, dtype=np.int32), vf=np.empty(n_pad, dtype=np.int32),
             av=np.empty((n_pad, 4)),
             ld=np.empty(cap), li=np.empty((cap, 3), dtype=np.int32), la=np.empty((cap, 4)),
@@ -285,8 +285,8 @@ def geodesic_voronoi(
             )
         else:
             pops = power_voronoi_sweep(
-                *layout, space._pidx[sv], sk, sd, dirs, c, True, average, width, nbuckets,
-                space._pidx, scratch["vs"], scratch["pdir"], scratch["ld"], scratch["li"],
+                *layout, space._pidx[sv], sk, sd, dirs, c, average, width, nbuckets,
+                space._pidx, scratch["vs"], scratch["av"], scratch["pdir"], scratch["ld"], scratch["li"],
                 scratch["la"], scratch["fstack"], scratch["bq"], scratch["bn"], g_site, owner,
                 dist, direc, coherence,
             )
