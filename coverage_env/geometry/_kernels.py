@@ -572,20 +572,47 @@ def voronoi_sweep(
 @njit(cache=True, nogil=True, error_model="numpy")
 def cell_sums(owner, dist, direction, phi, volume, offsets, mass, moment, cost):
     """Per-robot sums over the cells in one pass (outputs zeroed here): ``mass`` =
-    sum phi dA, ``moment`` = sum d z phi dA, ``cost`` = sum (d^2 + c_k) phi dA."""
+    sum phi dA, ``moment`` = sum d z phi dA, ``cost`` = sum (d^2 + c_k) phi dA.
+
+    Sums run in registers along each run of vertices with one owner (cells are
+    contiguous in the grid's order) and are flushed when the owner changes, so no add
+    waits on the store of the one before."""
     for k in range(mass.shape[0]):
         mass[k] = 0.0
         moment[k, 0] = 0.0
         moment[k, 1] = 0.0
         cost[k] = 0.0
+    cur = -1
+    sm = 0.0
+    sx = 0.0
+    sy = 0.0
+    s2 = 0.0
     for i in range(owner.shape[0]):
         k = owner[i]
+        if k != cur:
+            if cur >= 0:
+                mass[cur] += sm
+                moment[cur, 0] += sx
+                moment[cur, 1] += sy
+                cost[cur] += s2
+            sm = 0.0
+            sx = 0.0
+            sy = 0.0
+            s2 = 0.0
+            cur = k
         if k < 0:
             continue
         w = phi[i] * volume[i]
         d = dist[i]
         dw = d * w
-        mass[k] += w
-        moment[k, 0] += dw * direction[i, 0]
-        moment[k, 1] += dw * direction[i, 1]
-        cost[k] += (d * d + offsets[k]) * w
+        sm += w
+        sx += dw * direction[i, 0]
+        sy += dw * direction[i, 1]
+        s2 += d * dw
+    if cur >= 0:
+        mass[cur] += sm
+        moment[cur, 0] += sx
+        moment[cur, 1] += sy
+        cost[cur] += s2
+    for k in range(mass.shape[0]):
+        cost[k] += offsets[k] * mass[k]
