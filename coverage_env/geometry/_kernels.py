@@ -3,7 +3,10 @@
 Two sweeps over a fixed-degree neighbour table with a circular bucket queue (Dial's
 algorithm): :func:`voronoi_sweep`, the multi-source Dijkstra for equal offsets (one label
 per vertex), and :func:`power_voronoi_sweep`, its multi-label form for exact power cells;
-and :func:`cell_sums`, the per-cell integrals of the coverage functional.
+and :func:`cell_sums`, the per-cell integrals of the coverage functional.  The two
+sweeps repeat the shape of their bucket loop and relaxation on purpose: each is
+specialised to its own per-vertex layout, and a shared helper taking arrays in the
+hot loop costs numba its reference counting there.
 
 Why the pieces are as they are
 ------------------------------
@@ -83,6 +86,19 @@ def _accumulate(rec, w, base, cc, ce, csx, csy):
         rec[w, base] += cc * f
         rec[w, base + 1] += csx * f
         rec[w, base + 2] += csy * f
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _write_unit(site_metric, k, zx, zy, i, direction, coherence):
+    """Output ``i``: the averaged direction ``(zx, zy)`` scaled to unit length in robot
+    ``k``'s metric, and that length as its coherence (left at zero when it vanishes)."""
+    q = (site_metric[k, 0, 0] * zx * zx + 2.0 * site_metric[k, 0, 1] * zx * zy
+         + site_metric[k, 1, 1] * zy * zy)
+    if q > 0.0:
+        nz = math.sqrt(q)
+        coherence[i] = nz
+        direction[i, 0] = zx / nz
+        direction[i, 1] = zy / nz
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -352,19 +368,10 @@ def power_voronoi_sweep(
             dist[i] = vs[v, _OD]
             zx = pdir[v, 0]
             zy = pdir[v, 1]
-            ko = np.int64(o)
-            q = (site_metric[ko, 0, 0] * zx * zx + 2.0 * site_metric[ko, 0, 1] * zx * zy
-                 + site_metric[ko, 1, 1] * zy * zy)
-            if q > 0.0:
-                nz = math.sqrt(q)
-                coherence[i] = nz
-                direction[i, 0] = zx / nz
-                direction[i, 1] = zy / nz
+            _write_unit(site_metric, np.int64(o), zx, zy, i, direction, coherence)
         else:
             dist[i] = np.inf
     return pops
-
-
 
 
 # Equal offsets: the plain geodesic Voronoi, with the few bytes per vertex of a textbook
@@ -557,15 +564,7 @@ def voronoi_sweep(
             direction[i, 1] = dirs[code, 1]
             coherence[i] = 1.0 if dirs[code, 0] != 0.0 or dirs[code, 1] != 0.0 else 0.0
             continue
-        zx = av[v, _AX] / av[v, _AC]
-        zy = av[v, _AY] / av[v, _AC]
-        q = (site_metric[ko, 0, 0] * zx * zx + 2.0 * site_metric[ko, 0, 1] * zx * zy
-             + site_metric[ko, 1, 1] * zy * zy)
-        if q > 0.0:
-            nz = math.sqrt(q)
-            coherence[i] = nz
-            direction[i, 0] = zx / nz
-            direction[i, 1] = zy / nz
+        _write_unit(site_metric, ko, av[v, _AX] / av[v, _AC], av[v, _AY] / av[v, _AC], i, direction, coherence)
     return settled
 
 
