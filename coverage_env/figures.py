@@ -852,7 +852,8 @@ def main(argv: Sequence[str] | None = None) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     report: dict = {"mode": cfg.label, "files": {}, "timings_s": {}}
-    bar = tqdm(FIGURES, desc="figures", unit="fig", disable=args.no_progress, file=sys.stderr)
+    # disable=None: no bar where stderr is not a terminal (logs, CI)
+    bar = tqdm(FIGURES, desc="figures", unit="fig", disable=True if args.no_progress else None, file=sys.stderr)
     for key, fname, fn in bar:
         bar.set_postfix_str(fname)
         t = time.perf_counter()
