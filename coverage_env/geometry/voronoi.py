@@ -67,6 +67,9 @@ class Tessellation:
         Vertex containing each site.
     site_metric : ndarray, shape (n, 2, 2)
         Metric tensor at each site.
+    pops : int
+        Work done by the sweep, a cost diagnostic: vertices settled (equal offsets) or
+        labels expanded (power cells; about one per vertex, more near cell boundaries).
     """
 
     owner: np.ndarray
