@@ -220,6 +220,9 @@ def power_voronoi_sweep(
             kf = np.float64(k)
             code = np.int64(li[node, _LF])
             root = code - root0
+            # recycle the label now: nothing is allocated before its ``la`` row is read
+            fstack[nfree] = node
+            nfree += 1
             ck = offsets[k]
             p = d * d + ck
             # a label the vertex's pending label dominates propagates nothing: the pending
@@ -227,19 +230,15 @@ def power_voronoi_sweep(
             sk = vs[v, _SK]
             if sk == kf:
                 if vs[v, _SD] < d - tol * d:
-                    fstack[nfree] = node
-                    nfree += 1
                     continue  # superseded by a shorter label of the same robot
             elif sk >= 0:
                 sd = vs[v, _SD]
                 sp = sd * sd + offsets[np.int64(sk)]
                 if sd <= d and (sp < p or (sp == p and sk < kf)):
-                    fstack[nfree] = node
-                    nfree += 1
                     continue
             pops += 1
             if average:
-                if vs[v, _SK] == kf and vs[v, _SD] == d:
+                if sk == kf and vs[v, _SD] == d:
                     c = av[v, _AC]
                     e = av[v, _AE]
                     sx = av[v, _AX]
@@ -254,8 +253,6 @@ def power_voronoi_sweep(
                 e = 0.0
                 sx = dirs[code, 0]
                 sy = dirs[code, 1]
-            fstack[nfree] = node  # recycle: its fields are read
-            nfree += 1
 
             o = vs[v, _OW]
             if o >= 0:
