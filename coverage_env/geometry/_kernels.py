@@ -48,7 +48,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["power_voronoi_sweep", "voronoi_sweep"]
+__all__ = ["fill_weights", "power_voronoi_sweep", "voronoi_sweep"]
 
 _TWO64 = 18446744073709551616.0  # 2**64
 
@@ -111,6 +111,10 @@ def power_voronoi_sweep(
     ctab,  # (R, K) float64 edge costs
     xdst,  # (Np,) int32 extra-edge target (padded index), read where bit K is set
     xcost,  # (Np,) float64 extra-edge cost
+    weighted,  # bool: edge costs scaled by the per-cell weight ``zw`` (reweighted spaces)
+    zw,  # (Np,) float64 per-cell weight zeta, inf where blocked or no vertex (ghosts wrap)
+    zoff,  # (K, 4) int64 padded offsets of the cells averaged at each slot's edge midpoint:
+    # (0, slot, 0, slot) axial, (0, slot, corner, corner) diagonal, (c1, c2, c1, c2) knight
     seed_v,  # (S,) int64 padded index of each seed label
     seed_k,  # (S,) int64 robot of each seed label
     seed_d,  # (S,) float64 initial distance
@@ -274,6 +278,7 @@ def power_voronoi_sweep(
                 e += 64.0
             m = np.int64(emask[v])
             row = crow[v]
+            zv = zw[v] if weighted else 0.0
             for j in range(n_loop):
                 if not (m >> j) & 1:
                     continue
@@ -281,10 +286,32 @@ def power_voronoi_sweep(
                     w = v + poff[j]
                     if wrap:
                         w = np.int64(remap[w])
-                    nd = d + ctab[row, j]
+                    if weighted:
+                        # base * sqrt(zeta at the edge midpoint), written out here (a
+                        # helper taking arrays costs numba reference counting per edge):
+                        # the mean of both ends (axial), of the four cells round the
+                        # corner (diagonal), of the two cells crossed (knight move)
+                        zt = zw[w]
+                        if j < 4:
+                            zs = 2.0 * (zv + zt)
+                        elif j < 8:
+                            zs = zv + zt + zw[v + zoff[j, 2]] + zw[v + zoff[j, 3]]
+                        else:
+                            zs = 2.0 * (zw[v + zoff[j, 0]] + zw[v + zoff[j, 1]]) + 0.0 * zt
+                        if not zs < np.inf:
+                            continue  # into or across a blocked cell (0 * inf is NaN)
+                        nd = d + ctab[row, j] * math.sqrt(0.25 * zs)
+                    else:
+                        nd = d + ctab[row, j]
                 else:
                     w = np.int64(xdst[v])
-                    nd = d + xcost[v]
+                    if weighted:
+                        zs = zw[v] + zw[w]
+                        if not zs < np.inf:
+                            continue
+                        nd = d + xcost[v] * math.sqrt(0.5 * zs)
+                    else:
+                        nd = d + xcost[v]
                 if root >= 0:  # the first edge out of a seed
                     ccode = root * n_slots + j
                     cc = 1.0
@@ -392,6 +419,10 @@ def voronoi_sweep(
     ctab,  # (R, K) float64 edge costs
     xdst,  # (Np,) int32 extra-edge target (padded index), read where bit K is set
     xcost,  # (Np,) float64 extra-edge cost
+    weighted,  # bool: edge costs scaled by the per-cell weight ``zw`` (reweighted spaces)
+    zw,  # (Np,) float64 per-cell weight zeta, inf where blocked or no vertex (ghosts wrap)
+    zoff,  # (K, 4) int64 padded offsets of the cells averaged at each slot's edge midpoint:
+    # (0, slot, 0, slot) axial, (0, slot, corner, corner) diagonal, (c1, c2, c1, c2) knight
     seed_v,  # (S,) int64 padded index of each seed
     seed_k,  # (S,) int64 robot of each seed
     seed_d,  # (S,) float64 initial distance
@@ -486,6 +517,7 @@ def voronoi_sweep(
                     e += 64.0
             m = np.int64(emask[v])
             row = crow[v]
+            zv = zw[v] if weighted else 0.0
             for j in range(n_loop):
                 if not (m >> j) & 1:
                     continue
@@ -496,11 +528,33 @@ def voronoi_sweep(
                     sd = vd[w]
                     if sd < 0.0:
                         continue  # settled (most neighbours behind the front)
-                    nd = d + ctab[row, j]
+                    if weighted:
+                        # base * sqrt(zeta at the edge midpoint), written out here (a
+                        # helper taking arrays costs numba reference counting per edge):
+                        # the mean of both ends (axial), of the four cells round the
+                        # corner (diagonal), of the two cells crossed (knight move)
+                        zt = zw[w]
+                        if j < 4:
+                            zs = 2.0 * (zv + zt)
+                        elif j < 8:
+                            zs = zv + zt + zw[v + zoff[j, 2]] + zw[v + zoff[j, 3]]
+                        else:
+                            zs = 2.0 * (zw[v + zoff[j, 0]] + zw[v + zoff[j, 1]]) + 0.0 * zt
+                        if not zs < np.inf:
+                            continue  # into or across a blocked cell (0 * inf is NaN)
+                        nd = d + ctab[row, j] * math.sqrt(0.25 * zs)
+                    else:
+                        nd = d + ctab[row, j]
                 else:
                     w = np.int64(xdst[v])
                     sd = vd[w]
-                    nd = d + xcost[v]
+                    if weighted:
+                        zs = zw[v] + zw[w]
+                        if not zs < np.inf:
+                            continue
+                        nd = d + xcost[v] * math.sqrt(0.5 * zs)
+                    else:
+                        nd = d + xcost[v]
                 slack = tol * nd
                 if nd > sd + slack:
                     continue  # longer, or settled
@@ -612,3 +666,32 @@ def cell_sums(owner, dist, direction, phi, volume, offsets, mass, moment, cost):
         cost[cur] += s2
     for k in range(mass.shape[0]):
         cost[k] += offsets[k] * mass[k]
+
+
+@njit(cache=True, nogil=True)
+def fill_weights(zeta, z_grid, blocked, b_grid, flat, pidx, zw, zv, bv, ext):
+    """One pass for ``GridSpace.reweighted``: per-vertex weights ``zv`` and blocked flags
+    ``bv`` (read from a raveled grid at the vertices' flat cell indices ``flat`` where
+    ``*_grid``, else per vertex), and the padded weight array ``zw`` (arrives filled with
+    ``inf``, which blocked vertices keep); ``ext`` gets the smallest and largest weight of
+    an unblocked vertex and their count.  Returns the first vertex whose weight is not
+    finite and positive, else -1."""
+    lo = np.inf
+    hi = 0.0
+    live = 0
+    for v in range(pidx.shape[0]):
+        z = zeta[flat[v]] if z_grid else zeta[v]
+        if not (z > 0.0 and z < np.inf):
+            return v
+        b = blocked[flat[v]] if b_grid else blocked[v]
+        zv[v] = z
+        bv[v] = b
+        if not b:
+            zw[pidx[v]] = z
+            lo = min(lo, z)
+            hi = max(hi, z)
+            live += 1
+    ext[0] = lo
+    ext[1] = hi
+    ext[2] = live
+    return -1

@@ -5,7 +5,11 @@ For robots at ``p_k`` with power offsets ``c_k`` and a density ``phi`` on the sp
 .. math::  H = \\sum_k \\sum_{q \\in V_k} f_k(d(q, p_k)) \\, \\phi(q) \\, dA(q),
            \\qquad f_k(d) = d^2 + c_k,
 
-with ``dA = sqrt(det eta) * cell area`` (``GridSpace.volume``).  Its gradient with respect
+with ``dA = sqrt(det eta) * cell area`` (``GridSpace.volume``).  On a reweighted view
+(:meth:`GridSpace.reweighted`, the exploration metric ``zeta * I``) ``dA`` stays the base
+space's: ``phi`` is integrated against the floor's own area, and ``zeta`` shapes the
+distances ``d`` only (a decision of the exploration model, not an approximation).  Its
+gradient with respect
 to a robot's chart position (a covector; the paper's eq. 6, general anisotropic form) is
 
 .. math::  \\partial H / \\partial p_k = -2 \\sum_{q \\in V_k} d(q, p_k)\\,

@@ -35,7 +35,9 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-__all__ = ["GridSpace", "MetricFunction"]
+from ._kernels import fill_weights
+
+__all__ = ["GridSpace", "MetricFunction", "ReweightedSpace"]
 
 MetricFunction = Callable[[np.ndarray], np.ndarray]
 """A metric: maps chart points, shape ``(M, 2)``, to tensors, shape ``(M, 2, 2)``."""
@@ -184,6 +186,7 @@ class GridSpace:
         self.coords = self.lower + (self.cells + 0.5) * self.spacing
         self._index = np.full(self.shape, -1, dtype=np.int64)
         self._index[self.cells[:, 0], self.cells[:, 1]] = np.arange(self.n_vertices)
+        self._flat = self.cells[:, 0] * self.shape[1] + self.cells[:, 1]  # raveled cell index
 
         self.metric_at_vertices = self.metric(self.coords, _where="at the grid vertices")
         det = (
@@ -625,6 +628,61 @@ class GridSpace:
             f"connectivity={self.connectivity}, periodic={self.periodic})"
         )
 
+    def reweighted(self, zeta=None, blocked=None) -> "ReweightedSpace":
+        """A view of this space with an isotropic weight ``zeta`` per cell and cells removed.
+
+        The view's metric is ``zeta(x) * eta(x)`` (``zeta(x) * I`` on the plane), with
+        ``zeta`` interpolated bilinearly from the cell centres, so an edge ``e`` costs its
+        base length times ``sqrt(zeta)`` at the edge midpoint: the mean of the two cells of
+        an axial edge, of the four cells round a diagonal's corner, of the two cells a
+        16-neighbour edge crosses -- what :meth:`from_metric` gives for that metric.  The
+        costs are formed inside the sweep from the per-cell array, so building a view costs
+        a copy of ``zeta`` (about 0.1 ms on a 284 x 333 map), not a new graph.
+
+        Blocked cells leave the graph: no edge enters them, no diagonal cuts their corner,
+        they are never a site and :func:`geodesic_voronoi` gives them owner ``-1``.  Vertex
+        indexing stays this space's (density arrays keep their length), and the area
+        element ``volume`` is this space's too: ``zeta`` shapes distances only (the
+        exploration functional integrates ``phi`` against the floor's own area).
+
+        The view shares this space's topology and sweep scratch arrays (one sweep at a
+        time per base space; copy the base for threads).
+
+        Parameters
+        ----------
+        zeta : array_like, optional
+            Positive finite weights, one per vertex, shape ``(N,)``, or a grid of shape
+            ``self.shape`` (values on non-free cells are ignored).  Default 1.
+        blocked : array_like of bool, optional
+            Cells to remove, shape ``(N,)`` or ``self.shape``.
+
+        Returns
+        -------
+        ReweightedSpace
+
+        Raises
+        ------
+        ValueError
+            For a wrong shape, NaN, infinite, zero or negative weights, or a non-boolean
+            ``blocked``.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from coverage_env.geometry import GridSpace, geodesic_voronoi
+        >>> base = GridSpace.plane(np.ones((20, 10), bool), cell_size=0.1)
+        >>> zeta = np.ones(base.shape); zeta[10:] = 0.25          # right half: half as long
+        >>> view = base.reweighted(zeta)
+        >>> t = geodesic_voronoi(view, [[0.55, 0.55], [1.45, 0.55]])
+        >>> bool((t.owner == 1).sum() > (t.owner == 0).sum())     # the cheap side grows
+        True
+        >>> blocked = np.zeros(base.shape, bool); blocked[:, 5] = True
+        >>> t = geodesic_voronoi(base.reweighted(blocked=blocked), [[0.55, 0.25]])
+        >>> int((t.owner < 0).sum())                               # the wall row and beyond
+        100
+        """
+        return ReweightedSpace(self, zeta, blocked)
+
     # ------------------------------------------------------------------ construction
     def _build_edges(self) -> None:
         n, k = self.n_vertices, len(self.offsets)
@@ -718,6 +776,22 @@ class GridSpace:
         emask[pidx] = bits
         emask = emask.astype(np.int32)  # signed: unsigned shifts make numba promote to float
         self._emask, self._xdst, self._xcost = emask, xdst, xcost
+        # cells averaged at each slot's edge midpoint (bilinear weights from cell centres),
+        # read by the sweep only on reweighted views: the two ends of an axial edge, the
+        # four cells round a diagonal's corner, the two cells a knight move crosses
+        zoff = np.zeros((K, 4), dtype=np.int64)
+        for j, (di, dj) in enumerate(self.offsets):
+            corners = _corner_cells(int(di), int(dj))
+            if not corners:
+                cells = [(0, 0), (di, dj)] * 2
+            elif abs(di) == 1 and abs(dj) == 1:
+                cells = [(0, 0), (di, dj)] + corners
+            else:
+                cells = corners * 2
+            zoff[j] = [a * py + b for a, b in cells]
+        self._zoff = zoff
+        self._weighted = False
+        self._zw = np.zeros(1)
         # deduplicated cost rows (missing edges are masked off, so store them as 0)
         table = np.where(exists, self.costs[:, :K], 0.0)
         ctab, inverse = _unique_rows(table)
@@ -752,3 +826,162 @@ def _sphere_metric(p: np.ndarray) -> np.ndarray:
     g[:, 0, 0] = 1.0
     g[:, 1, 1] = np.sin(p[:, 0]) ** 2
     return g
+
+
+def _weight_input(space: GridSpace, values, name: str, dtype) -> tuple[bool, np.ndarray]:
+    """``values`` per vertex, shape ``(N,)``, or as a grid of ``space.shape`` (raveled), or
+    a scalar (a constant grid): ``(is_grid, flat array)`` for ``_kernels.fill_weights``,
+    which checks the values.  Here: shape and dtype."""
+    a = np.asarray(values)
+    if dtype is bool and a.dtype != bool:
+        raise ValueError(f"{name} must be a boolean array, got dtype {a.dtype}")
+    if dtype is not bool:
+        a = a.astype(np.float64, copy=False)
+    if a.ndim == 0:
+        return False, np.full(space.n_vertices, a[()])
+    if a.shape == space.shape and a.shape != (space.n_vertices,):
+        return True, a.ravel()
+    if a.shape == (space.n_vertices,):
+        return False, a
+    raise ValueError(
+        f"{name} has shape {np.shape(values)}, expected ({space.n_vertices},) "
+        f"(one value per free vertex) or the grid shape {space.shape}"
+    )
+
+
+class ReweightedSpace(GridSpace):
+    """A :class:`GridSpace` seen through a per-cell isotropic weight, with cells blocked.
+
+    Made by :meth:`GridSpace.reweighted`; see there.  Everything that takes a space
+    (:func:`~coverage_env.geometry.geodesic_voronoi`, :func:`coverage_functional`,
+    :func:`coverage_gradient`, :func:`cell_moments`, :func:`lloyd`) takes a view.
+
+    Attributes
+    ----------
+    base : GridSpace
+        The space viewed.
+    zeta : ndarray, shape (N,)
+        The weight at each vertex (read-only).
+    blocked : ndarray of bool, shape (N,)
+        Removed vertices (read-only).
+    min_cost, max_cost : float
+        Bounds on the edge costs (``sqrt`` of the extreme weights times the base's), which
+        size the sweep's bucket queue.
+    """
+
+    def __init__(self, base: GridSpace, zeta=None, blocked=None) -> None:  # noqa: D107
+        if isinstance(base, ReweightedSpace):
+            base = base.base
+        self.__dict__.update(base.__dict__)  # shared topology, layout and scratch
+        self.base = base
+        n = base.n_vertices
+        z_grid, zarr = _weight_input(base, 1.0 if zeta is None else zeta, "zeta", float)
+        b_grid, barr = _weight_input(base, False if blocked is None else blocked, "blocked", bool)
+        zw = np.full(base._n_pad, np.inf)
+        z = np.empty(n)
+        b = np.empty(n, dtype=bool)
+        ext = np.empty(3)
+        bad = fill_weights(zarr, z_grid, barr, b_grid, base._flat, base._pidx, zw, z, b, ext)
+        if bad >= 0:
+            value = float(zarr[base._flat[bad]] if z_grid else zarr[bad])
+            what = "finite (got NaN or inf)" if not np.isfinite(value) else f"positive, got {value}"
+            raise ValueError(f"zeta must be {what} at vertex {bad} (cell {tuple(base.cells[bad].tolist())})")
+        z.setflags(write=False)
+        b.setflags(write=False)
+        self.zeta, self.blocked = z, b
+        self._any_blocked = ext[2] < n
+        if base.periodic[0] or base.periodic[1]:  # ghost cells carry the wrapped value
+            zw = np.where(base._remap >= 0, zw[np.maximum(base._remap, 0)], np.inf)
+        self._zw = zw
+        self._weighted = True
+        zmin, zmax = (float(ext[0]), float(ext[1])) if ext[2] > 0 else (1.0, 1.0)
+        self.min_cost = base.min_cost * float(np.sqrt(zmin))
+        self.max_cost = base.max_cost * float(np.sqrt(zmax))
+        self.name = f"{base.name}, reweighted"
+
+    # the base's attributes that change meaning under the weight
+    @property
+    def costs(self) -> np.ndarray:
+        """Edge costs of the view, shape (N, K) (``inf`` where absent or blocked); built on
+        demand with numpy (the sweep forms them itself)."""
+        K = len(self.offsets)
+        base = self.base
+        zs = self._zw[self._pidx[:, None, None] + self._zoff[None]].sum(axis=2)
+        c = base.costs.copy()
+        ends = self._zw[self._pidx[:, None]] + np.where(base.neighbors[:, :K] >= 0, self._zw[self._pidx[:, None] + self._poff[None]], 0.0)
+        with np.errstate(invalid="ignore"):
+            c[:, :K] = base.costs[:, :K] * np.sqrt(0.25 * zs) + 0.0 * ends  # inf at blocked ends
+        if c.shape[1] > K:
+            has = base.neighbors[:, K] >= 0
+            src = self._pidx[has]
+            zx = self._zw[src] + self._zw[self._xdst[src]]
+            c[has, K] = base.costs[has, K] * np.sqrt(0.5 * zx)
+        c[~np.isfinite(c)] = np.inf
+        return c
+
+    @property
+    def metric_at_vertices(self) -> np.ndarray:
+        return self.zeta[:, None, None] * self.base.metric_at_vertices
+
+    def zeta_at(self, points) -> np.ndarray:
+        """``zeta`` at chart points, interpolated bilinearly from the cell centres.
+
+        Cells that are blocked or not free carry no weight (the rest are renormalised), so a
+        point in a free cell always gets a positive finite value.
+        """
+        p = self.wrap(np.asarray(points, dtype=float).reshape(-1, 2))
+        rel = (p - self.lower) / self.spacing - 0.5
+        i0 = np.floor(rel).astype(np.int64)
+        f = rel - i0
+        num = np.zeros(p.shape[0])
+        den = np.zeros(p.shape[0])
+        pad = 2
+        for a in (0, 1):
+            for b in (0, 1):
+                wgt = (f[:, 0] if a else 1 - f[:, 0]) * (f[:, 1] if b else 1 - f[:, 1])
+                ci = np.clip(i0[:, 0] + a, -pad, self.shape[0] + pad - 1) + pad
+                cj = np.clip(i0[:, 1] + b, -pad, self.shape[1] + pad - 1) + pad
+                zc = self._zw[ci * self._stride + cj]
+                ok = np.isfinite(zc) & (wgt > 0)
+                num += np.where(ok, wgt * np.where(ok, zc, 0.0), 0.0)
+                den += np.where(ok, wgt, 0.0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out = num / den
+        if np.any(~(den > 0)):  # no usable neighbour cell: the point's own cell (or 1)
+            own = self.nearest_vertex(p[~(den > 0)])
+            out[~(den > 0)] = np.where(own >= 0, self.zeta[np.maximum(own, 0)], 1.0)
+        return out
+
+    def metric(self, points, *, _where: str = "") -> np.ndarray:
+        p = np.asarray(points, dtype=float)
+        g = self.base.metric(p, _where=_where)
+        z = self.zeta_at(p.reshape(-1, 2))
+        return z[0] * g if p.ndim == 1 else z[:, None, None] * g
+
+    def is_free(self, points) -> np.ndarray:
+        """Inside the chart in a free cell that is not blocked."""
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        out = self.base.is_free(p)
+        if self._any_blocked and out.any():
+            v = self.base.nearest_vertex(p[out])
+            out[np.flatnonzero(out)] = ~self.blocked[v]
+        return out
+
+    def to_csr(self):
+        """The view's graph as a ``scipy.sparse.csr_matrix`` (blocked edges dropped)."""
+        from scipy.sparse import csr_matrix
+
+        costs = self.costs
+        rows = np.repeat(np.arange(self.n_vertices), self.neighbors.shape[1])
+        cols = self.neighbors.ravel()
+        vals = costs.ravel()
+        keep = (cols >= 0) & np.isfinite(vals)
+        return csr_matrix((vals[keep], (rows[keep], cols[keep])), shape=(self.n_vertices, self.n_vertices))
+
+    def reweighted(self, zeta=None, blocked=None) -> "ReweightedSpace":
+        """A new view of the same base (weights are not compounded)."""
+        return ReweightedSpace(self.base, zeta, blocked)
+
+    def __repr__(self) -> str:
+        return (f"ReweightedSpace({self.base!r}, zeta in [{float(self.zeta.min()):.3g}, "
+                f"{float(self.zeta.max()):.3g}], blocked={int(self.blocked.sum())})")

@@ -122,6 +122,9 @@ def _validate(space: GridSpace, sites, name: str = "sites") -> tuple[np.ndarray,
     if np.any(v < 0):
         bad = int(np.flatnonzero(v < 0)[0])
         raise ValueError(f"{name}[{bad}] = {p[bad].tolist()} lies on an obstacle (a cell that is not free)")
+    if getattr(space, "_any_blocked", False) and np.any(space.blocked[v]):
+        bad = int(np.flatnonzero(space.blocked[v])[0])
+        raise ValueError(f"{name}[{bad}] = {p[bad].tolist()} lies on a blocked cell")
     if p.shape[0] > 1:
         order = np.lexsort((p[:, 1], p[:, 0]))
         same = np.all(p[order[1:]] == p[order[:-1]], axis=1)
@@ -155,6 +158,9 @@ def _seeds(space: GridSpace, sites: np.ndarray, site_v: np.ndarray, g_site: np.n
     v0 = np.asarray(site_v, dtype=np.int64)[:, None]
     w = np.where(slot >= 0, space.neighbors[v0, np.maximum(slot, 0)], v0)  # edge exists => no corner cut
     valid = w >= 0
+    if getattr(space, "_any_blocked", False):  # nor into or across a blocked cell
+        cells = space._pidx[v0][..., None] + space._zoff[np.maximum(slot, 0)]
+        valid &= (slot < 0) | np.isfinite(space._zw[cells].sum(axis=2))
     robot = np.broadcast_to(np.arange(n)[:, None], w.shape)[valid]
     w = w[valid]
     delta = space.chart_delta(sites[robot], space.coords[w])
@@ -189,13 +195,15 @@ def _scratch(space: GridSpace, nbuckets: int) -> dict:
             fstack=np.empty(cap, dtype=np.int32), bq=np.empty((0, 0), dtype=np.int32),
             bn=np.empty(0, dtype=np.int64), bcap=0,
         )
-    if sc["bq"].shape[0] != nbuckets or sc["bq"].shape[1] < sc["bcap"]:
+    if sc["bq"].shape[0] < nbuckets or sc["bq"].shape[1] < sc["bcap"]:
         # a bucket holds the entries of one band of distances, W wide: a few wavefronts'
-        # worth; start at twice an even share and double on overflow
-        bcap = max(sc["bcap"], 1024, 2 * (space.n_vertices // nbuckets))
+        # worth; start at twice an even share and double on overflow.  Rows only grow: a
+        # sweep uses the first ``nbuckets`` (reweighted views change the count every call)
+        rows = max(nbuckets, sc["bq"].shape[0])
+        bcap = max(sc["bcap"], 1024, 2 * (space.n_vertices // rows))
         sc["bcap"] = bcap
-        sc["bq"] = np.empty((nbuckets, bcap), dtype=np.int32)
-        sc["bn"] = np.empty(nbuckets, dtype=np.int64)
+        sc["bq"] = np.empty((rows, bcap), dtype=np.int32)
+        sc["bn"] = np.empty(rows, dtype=np.int64)
     return sc
 
 
@@ -277,7 +285,8 @@ def geodesic_voronoi(
     dirs = np.concatenate([sedge.reshape(-1, 2), sself])
     average = _MODES[mode]
     wrap = bool(space.periodic[0] or space.periodic[1])
-    layout = (wrap, space._remap, space._emask, space._poff, space._crow, space._ctab, space._xdst, space._xcost)
+    layout = (wrap, space._remap, space._emask, space._poff, space._crow, space._ctab, space._xdst,
+              space._xcost, space._weighted, space._zw, space._zoff)
     equal = bool(np.all(c == c[0]))
     while True:
         if equal:  # plain geodesic Voronoi, one label per vertex
