@@ -1,4 +1,4 @@
-"""``python -m coverage_env.bench [geometry|sim|all] [options]``: run the benchmarks."""
+"""``python -m coverage_env.bench [geometry|sim|exploration|all] [options]``: run the benchmarks."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import sys
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    which = argv.pop(0) if argv and argv[0] in ("geometry", "sim", "all") else "all"
+    which = argv.pop(0) if argv and argv[0] in ("geometry", "sim", "exploration", "all") else "all"
     if which in ("geometry", "all"):
         from . import geometry
 
@@ -16,6 +16,10 @@ def main(argv: list[str] | None = None) -> int:
         from . import sim
 
         sim.main(argv if which == "sim" else [])
+    if which in ("exploration", "all"):
+        from . import exploration
+
+        exploration.main(argv if which == "exploration" else [])
     return 0
 
 

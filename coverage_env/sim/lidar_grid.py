@@ -2,9 +2,13 @@
 
 Exploration needs the set of cells each scan observed. :func:`mark_scan` walks every ray of
 a :class:`~coverage_env.sim.LidarScan` through a grid (an :class:`OccupancyMap`, typically the
-planning grid ``sim.map.resample(cell_size)``) in steps of half a cell and marks the cells
-it crosses as *seen*, and the cell at the end of each ray that hit something as *hit*. It is
-compiled with numba: a few hundred microseconds for 4 robots x 180 rays.
+planning grid ``sim.map.resample(cell_size)``) with the project's one ray walker,
+:func:`coverage_env.exploration.raycast.walk_segment` (exact cell-by-cell traversal), and
+marks the cells it crosses as *seen*, and the cell at the end of each ray that hit something
+as *hit*, with the same inverse-sensor geometry as
+:class:`coverage_env.exploration.OccupancyBelief` (a hit ray is free up to a quarter cell short
+of the surface; the hit cell is a quarter cell beyond it). It is compiled with numba: well
+under a millisecond for 4 robots x 180 rays.
 
 Example
 -------
@@ -25,32 +29,27 @@ import math
 import numba
 import numpy as np
 
+from ..exploration.raycast import hit_cell, max_cells, ray_extent, walk_segment
 from ..maps import OccupancyMap
 
 __all__ = ["mark_scan"]
 
 
 @numba.njit(cache=True)
-def _walk(seen, hit, ox, oy, ang, rng, ishit, res, step):  # pragma: no cover - jit
+def _walk(seen, hit, ox, oy, ang, rng, ishit, inv_res, margin, buf):  # pragma: no cover - jit
+    # ox, oy in grid units; ranges in metres; margin in cells
     nx, ny = seen.shape
     for k in range(ang.shape[0]):
         c, s = math.cos(ang[k]), math.sin(ang[k])
-        # a hit ray stops a quarter cell short of the surface: the cell it hit is not free
-        end = max(rng[k] - 0.25 * res, 0.0) if ishit[k] else rng[k]
-        n = int(end / step) + 1
-        for t in range(n + 1):
-            d = min(t * step, end)
-            ix = int(math.floor((ox + c * d) / res))
-            iy = int(math.floor((oy + s * d) / res))
-            if 0 <= ix < nx and 0 <= iy < ny:
-                seen[ix, iy] = True
+        r = rng[k] * inv_res
+        d = ray_extent(r, ishit[k], margin)
+        n = walk_segment(ox, oy, ox + c * d, oy + s * d, nx, ny, buf)
+        for i in range(n):
+            seen[buf[i] // ny, buf[i] % ny] = True
         if ishit[k]:
-            # nudge past the surface so the hit cell is the obstacle's, not the last free one
-            d = rng[k] + 0.25 * res
-            ix = int(math.floor((ox + c * d) / res))
-            iy = int(math.floor((oy + s * d) / res))
-            if 0 <= ix < nx and 0 <= iy < ny:
-                hit[ix, iy] = True
+            f = hit_cell(ox, oy, c, s, r, margin, nx, ny)
+            if f >= 0:
+                hit[f // ny, f % ny] = True
 
 
 def mark_scan(scan, grid: OccupancyMap, seen: np.ndarray | None = None,
@@ -97,12 +96,15 @@ def mark_scan(scan, grid: OccupancyMap, seen: np.ndarray | None = None,
     if seen.shape != grid.shape or hit.shape != grid.shape:
         raise ValueError(f"seen/hit must have the grid's shape {grid.shape}")
     yaw = grid.origin[2]
+    res = float(grid.resolution)
+    buf = np.empty(max_cells(grid.shape), np.int64)
     idx = range(len(scan.ranges)) if robots is None else robots
     for k in idx:
         if len(scan.ranges[k]) == 0:
             continue
         ox, oy = grid.world_to_local(scan.origins[k][:2])
-        _walk(seen, hit, float(ox), float(oy), np.asarray(scan.angles[k], np.float64) - yaw,
+        _walk(seen, hit, float(ox) / res, float(oy) / res,
+              np.asarray(scan.angles[k], np.float64) - yaw,
               np.asarray(scan.ranges[k], np.float64), np.asarray(scan.hit[k], np.bool_),
-              float(grid.resolution), 0.5 * float(grid.resolution))
+              1.0 / res, 0.25, buf)
     return seen, hit
