@@ -2,14 +2,12 @@
 
 import numpy as np
 import pytest
-import scipy.sparse.csgraph as csgraph
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from coverage_env.geometry import GridSpace, geodesic_voronoi
-from coverage_env.geometry.voronoi import _seeds, validate_sites
 
-from geometry_refs import great_circle
+from geometry_refs import RefGraph, great_circle
 
 
 # ---------------------------------------------------------------- distances vs exact answers
@@ -66,62 +64,134 @@ def test_sphere_paths_cross_the_cap():
     assert t.direction[q, 0] < -0.9  # the path leaves towards the pole (decreasing x)
 
 
-def test_torus_distances_wrap_around():
+def test_torus_distances_wrap_around_both_seams():
+    """Both seams, with sites placed so that the wrap is strictly shorter, exact.
+
+    The torus metric is ``diag(r^2, (R + r cos x)^2)``, so an edge of chart displacement
+    ``(dx, dy)`` costs at least ``r |dx|`` and at least ``(R + r cos x_m) |dy|``: a path that
+    stays on one circle (a meridian, ``y`` fixed, or a parallel, ``x`` fixed) is a shortest
+    graph path, of closed-form length, and these checks hold to rounding (1e-12 relative).
+    On a chart without the wrap the same vertices are 95 / 196 steps away, not 5 / 4.
+    """
     R, r = 2.0, 1.0
     s = GridSpace.torus(R, r, (100, 200))
-    h = 2 * np.pi / 200
+    hx, hy = 2 * np.pi / 100, 2 * np.pi / 200
+    # x seam (around the tube): row 2 -> row 97 is 5 steps through x = 0, 95 the other way
+    t = geodesic_voronoi(s, [s.coords[s.vertex_of_cell(2, 40)]])
+    assert t.distance[s.vertex_of_cell(97, 40)] == pytest.approx(5 * r * hx, rel=1e-12)
+    assert t.distance[s.vertex_of_cell(7, 40)] == pytest.approx(5 * r * hx, rel=1e-12)
+    assert t.direction[s.vertex_of_cell(97, 40), 0] < 0  # it leaves through the seam
+    # y seam (around the axis): column 1 -> column 197 is 4 steps through y = 0, along the
+    # parallel x = x0 (edge midpoints keep x = x0)
     t = geodesic_voronoi(s, [s.coords[s.vertex_of_cell(0, 1)]])
-    # four cells the short way round the seam, along the circle x = x0 (length (R + r cos x0) h each)
     x0 = s.coords[0, 0]
-    q = s.vertex_of_cell(0, 197)
-    assert t.distance[q] == pytest.approx(4 * h * (R + r * np.cos(x0)), rel=1e-9)
-    # half way round the tube (x -> x + pi) the short way, through the x seam
-    q = s.vertex_of_cell(50, 1)
-    assert t.distance[q] == pytest.approx(np.pi * r, rel=0.03)
-    # the point opposite on the inner equator: half round the tube, then half round the
-    # inner equator is a path of length pi r + pi (R - r); the geodesic is no longer
-    q = s.vertex_of_cell(50, 101)
-    assert t.distance[q] <= (np.pi * r + np.pi * (R - r)) * 1.03
+    assert t.distance[s.vertex_of_cell(0, 197)] == pytest.approx(4 * hy * (R + r * np.cos(x0)), rel=1e-12)
+    assert t.direction[s.vertex_of_cell(0, 197), 1] < 0
+    # half way round the tube, along the meridian y = y0: pi r either way
+    assert t.distance[s.vertex_of_cell(50, 1)] == pytest.approx(np.pi * r, rel=1e-12)
+    # both seams at once (a corner to the opposite corner of the chart): at least the
+    # meridian part and the parallel part taken alone (the lower bounds above), and no more
+    # than the staircase that takes them one after the other
+    t = geodesic_voronoi(s, [s.coords[s.vertex_of_cell(1, 1)]])
+    d = t.distance[s.vertex_of_cell(98, 198)]
+    x1 = s.coords[s.vertex_of_cell(1, 1), 0]
+    cos_min = np.cos(s.coords[s.vertex_of_cell(98, 198), 0])  # the x rows crossed: 98, 99, 0, 1
+    assert d >= 3 * r * hx * (1 - 1e-12)
+    assert d >= 3 * hy * (R + r * min(cos_min, np.cos(x1))) * (1 - 1e-12)
+    assert d <= 3 * r * hx + 3 * hy * (R + r * np.cos(x1)) + 1e-12
+    assert d < 20 * r * hx  # versus 97 + 197 steps without the wraps
 
 
 # ---------------------------------------------------------------- exact power cells
-def _brute_force(space, sites, offsets):
-    """Per-robot scipy Dijkstra from the same seeds, then argmin of d^2 + c_k."""
-    p = validate_sites(space, sites)
-    sv, sk, sd, _, _ = _seeds(space, p, space.nearest_vertex(p), space.metric(p))
-    G = space.to_csr()
-    D = np.full((len(p), space.n_vertices), np.inf)
-    for s in range(len(sv)):
-        D[sk[s]] = np.minimum(D[sk[s]], csgraph.dijkstra(G, indices=sv[s]) + sd[s])
-    return D, D**2 + np.asarray(offsets)[:, None]
+def _sphere_metric(p):
+    return np.diag([1.0, np.sin(p[0]) ** 2])
 
 
-@settings(max_examples=60, deadline=None)
+def _torus_metric(R, r):
+    return lambda p: np.diag([r * r, (R + r * np.cos(p[0])) ** 2])
+
+
+def _wavy_metric(p):
+    """A position-dependent anisotropic metric, 2 pi-periodic in both chart axes."""
+    x, y = p
+    return np.array([[1.5 + 0.5 * np.sin(x), 0.3 * np.cos(y)], [0.3 * np.cos(y), 2.0 + 0.5 * np.cos(x + y)]])
+
+
+def _chart(kind, rng, connectivity):
+    """A small random chart as the package builds it, and the test's own graph of it."""
+    nx, ny = (int(a) for a in rng.integers(5, 15, 2))
+    free = rng.random((nx, ny)) > 0.22
+    if free.sum() < 6:
+        free[:] = True
+    if kind == "plane":
+        s = GridSpace.plane(free, cell_size=1.0, connectivity=connectivity)
+        ref = RefGraph(free, (0, 0), (nx, ny), lambda p: np.eye(2), connectivity=connectivity)
+    elif kind == "sphere":  # no obstacles; a wide cap removes a row at each pole
+        cap = float(rng.choice([0.05, 0.4]))
+        s = GridSpace.sphere((nx, 2 * ny), cap=cap, connectivity=connectivity)
+        ref = RefGraph(s.free, (0, 0), (np.pi, 2 * np.pi), _sphere_metric, periodic=(False, True),
+                       connectivity=connectivity, sphere_caps=True)
+    elif kind == "torus":
+        s = GridSpace.torus(2.0, 0.7, (nx, ny), free=free, connectivity=connectivity)
+        ref = RefGraph(free, (0, 0), (2 * np.pi, 2 * np.pi), _torus_metric(2.0, 0.7),
+                       periodic=(True, True), connectivity=connectivity)
+    else:  # periodic anisotropic metric, periodic in x and maybe y
+        periodic = (True, bool(rng.integers(2)))
+        s = GridSpace.from_metric(lambda P: np.array([_wavy_metric(q) for q in P]), (0, 0),
+                                  (2 * np.pi, 2 * np.pi), (nx, ny), free=free, periodic=periodic,
+                                  connectivity=connectivity)
+        ref = RefGraph(free, (0, 0), (2 * np.pi, 2 * np.pi), _wavy_metric, periodic=periodic,
+                       connectivity=connectivity)
+    return s, ref
+
+
+def _in_cone(vectors, z):
+    """Whether ``z`` is a non-negative combination of ``vectors`` (rows), to rounding."""
+    from scipy.optimize import nnls
+
+    _, res = nnls(np.asarray(vectors, float).T, np.asarray(z, float))
+    return res <= 1e-9 * max(1.0, np.linalg.norm(z))
+
+
+@settings(max_examples=80, deadline=None)
 @given(
     seed=st.integers(0, 2**31 - 1),
-    nx=st.integers(4, 14),
-    ny=st.integers(4, 14),
+    kind=st.sampled_from(["plane", "sphere", "torus", "wavy"]),
     n=st.integers(1, 5),
     connectivity=st.sampled_from([8, 16]),
     offsets_kind=st.sampled_from(["random", "integer", "equal"]),
     direction=st.sampled_from(["first_edge", "path_average"]),
 )
-def test_power_cells_match_brute_force(seed, nx, ny, n, connectivity, offsets_kind, direction):
-    """Both sweeps (equal offsets: one label per vertex; else per-robot labels) are exact."""
+def test_power_cells_match_an_independent_reference(seed, kind, n, connectivity, offsets_kind, direction):
+    """Owners, distances and directions of both sweeps (equal offsets: one label per vertex;
+    else per-robot labels) against a graph the test builds itself (``RefGraph``: edges,
+    corner rule, wrap, pole edges, midpoint-rule costs from a closed-form metric, the 2 x 2
+    seed stencil), a heapq Dijkstra per robot and the argmin of ``d^2 + c_k``.
+
+    Directions: ``first_edge`` must be the first edge of one of the owner's shortest paths;
+    ``path_average`` must be the path-count-weighted mean of all of them for equal offsets.
+    With distinct offsets the power sweep's average is only a mean over some of them (see
+    ``test_power_sweep_path_average_misses_paths_through_another_robots_pending_label``),
+    so there it must lie in the cone of the owner's shortest-path first edges.
+    Tolerances: 1e-9 relative is rounding (distances are sums of a few hundred edges);
+    ties are what the package calls ties.
+    """
     rng = np.random.default_rng(seed)
-    free = rng.random((nx, ny)) > 0.25
-    if free.sum() < n + 1:
-        free[:] = True
-    s = GridSpace.plane(free, cell_size=1.0, connectivity=connectivity)
+    s, ref = _chart(kind, rng, connectivity)
+    np.testing.assert_array_equal(ref.coords, s.coords)  # same vertices, same order
+    n = min(n, s.n_vertices)
     v = rng.choice(s.n_vertices, size=n, replace=False)
-    sites = s.coords[v] + rng.uniform(-0.49, 0.49, (n, 2))
-    offsets = rng.uniform(-40, 5, n)
+    sites = s.coords[v] + rng.uniform(-0.49, 0.49, (n, 2)) * s.spacing
+    scale = float(np.prod(s.upper - s.lower))  # offsets on the scale of d^2
+    offsets = rng.uniform(-0.3, 0.03, n) * scale
     if offsets_kind == "integer":  # provoke exact ties
         offsets = np.round(offsets)
     elif offsets_kind == "equal":
         offsets = np.full(n, offsets[0])
     t = geodesic_voronoi(s, sites, offsets, direction=direction)
-    D, P = _brute_force(s, sites, offsets)
+    sweeps = [ref.sweep(p) for p in sites]
+    D = np.array([sw[0] for sw in sweeps])
+    P = D**2 + offsets[:, None]
     best = P.min(axis=0)
     reach = np.isfinite(best)
     np.testing.assert_array_equal(t.owner >= 0, reach)
@@ -132,27 +202,95 @@ def test_power_cells_match_brute_force(seed, nx, ny, n, connectivity, offsets_ki
     # ... is the lowest index among the robots that attain it ...
     tied = np.abs(P[:, idx] - best[idx]) <= 1e-9 * np.maximum(1.0, np.abs(best[idx]))
     assert np.all(own == np.argmax(tied, axis=0))
-    # ... and its distance is the true geodesic distance
+    # ... and its distance is the true graph distance
     np.testing.assert_allclose(t.distance[idx], D[own, idx], rtol=1e-9, atol=1e-9)
-    assert np.all(np.isinf(t.distance[~reach]))
+    assert np.all(np.isinf(t.distance[~reach])) and np.all(t.direction[~reach] == 0)
+    # directions, vertex by vertex, in the owner's metric
+    for q, k in zip(idx, own):
+        _, counts, vec = sweeps[k]
+        c = counts[q]
+        assert c.sum() >= 1, q
+        g = t.site_metric[k]
+        if direction == "first_edge":
+            err = np.linalg.norm(vec[c > 0] - t.direction[q], axis=1).min()
+            assert err < 1e-9, (q, t.direction[q], vec[c > 0])
+        elif offsets_kind == "equal" or n == 1:
+            z = c @ vec / c.sum()
+            nz = np.sqrt(z @ g @ z)
+            assert t.coherence[q] == pytest.approx(nz, abs=1e-9)
+            if nz > 1e-9:  # else shortest paths leave in opposite directions and cancel
+                np.testing.assert_allclose(t.direction[q], z / nz, atol=1e-9, err_msg=str(q))
+            else:
+                assert np.all(t.direction[q] == 0)
+        else:
+            assert _in_cone(vec[c > 0], t.direction[q]), (q, t.direction[q], vec[c > 0])
+        if np.any(t.direction[q] != 0):
+            assert t.direction[q] @ g @ t.direction[q] == pytest.approx(1.0, abs=1e-9)
+
+
+@pytest.mark.xfail(strict=True, reason="known gap: the power sweep's path average drops tight "
+                   "paths of a robot whose label is not the vertex's pending one")
+def test_power_sweep_path_average_misses_paths_through_another_robots_pending_label():
+    """Two robots, robot 0 nearer but robot 1 stronger (c_1 < c_0): vertex (6, 11) is robot
+    1's, reached by two shortest paths that leave west and north-west.  The documented
+    path average is their mean; the sweep keeps one (the pending label of each vertex on
+    the way belongs to robot 0, so robot 1's tight arrivals are separate labels and the
+    later one is dropped).  Strict: when the sweep is fixed this starts passing and fails
+    as XPASS -- then drop the marker and the cone fallback in the test above."""
+    free = np.ones((13, 12), bool)
+    s = GridSpace.plane(free, cell_size=1.0)
+    ref = RefGraph(free, (0, 0), (13, 12), lambda p: np.eye(2))
+    sites = np.array([[7.99, 10.51], [8.91, 10.5]])
+    t = geodesic_voronoi(s, sites, [-23.0, -29.0], direction="path_average")
+    q = s.vertex_of_cell(6, 11)
+    assert t.owner[q] == 1
+    _, counts, vec = ref.sweep(sites[1])
+    z = counts[q] @ vec
+    np.testing.assert_allclose(t.direction[q], z / np.linalg.norm(z), atol=1e-9)
+
+
+def _single_label_power_sweep(ref, sites, offsets):
+    """The naive sweep: one label per vertex, the first to settle it, keyed on ``d^2 + c``."""
+    import heapq
+
+    heap = [(d0 * d0 + offsets[k], d0, k, w) for k, p in enumerate(sites) for w, d0, _ in ref.seeds(p)]
+    heapq.heapify(heap)
+    owner = np.full(ref.N, -1)
+    while heap:
+        _, d, k, u = heapq.heappop(heap)
+        if owner[u] >= 0:
+            continue
+        owner[u] = k
+        for w, c, _ in ref.adj[u]:
+            if owner[w] < 0:
+                heapq.heappush(heap, ((d + c) ** 2 + offsets[k], d + c, k, w))
+    return owner
 
 
 def test_single_label_power_dijkstra_would_be_wrong_here():
-    """A configuration where keying one label per vertex on d^2 + c swallows a cell.
+    """A 2-D case where keying one label per vertex on ``d^2 + c`` swallows a cell.
 
-    Robot 1 has a large sensor (c = -R^2) far away; robot 0 sits next to a corridor.  The
-    exact answer gives robot 0 the vertices around it; this pins that down.
+    Robot 1 (c = -400) sits 8.3 cells from robot 0 (c = 0), so at every seed vertex of robot
+    0 robot 1's power is below (8.3 + 1.5)^2 - 400 < 0 <= robot 0's: a one-label sweep
+    settles robot 0's seeds with robot 1 (the key only grows along a path) and robot 0 owns
+    nothing.  Exactly, robot 0 owns the far side of the plane (x < ~10 on the power
+    bisector of the straight-line distances; up to x = 16.5 on some rows with the
+    8-neighbour distances), because its geodesics run through robot 1's cell.
     """
-    free = np.ones((60, 3), bool)
+    free = np.ones((48, 32), bool)
     s = GridSpace.plane(free)
-    sites = [[5.5, 1.5], [55.5, 1.5]]
-    t = geodesic_voronoi(s, sites, offsets=[0.0, -1500.0])
-    # robot 1's power at x is (55.5 - x)^2 - 1500; robot 0's is (x - 5.5)^2.
-    x = s.coords[:, 0]
-    expect = np.where((x - 5.5) ** 2 <= (55.5 - x) ** 2 - 1500, 0, 1)
-    mid_row = s.cells[:, 1] == 1
-    np.testing.assert_array_equal(t.owner[mid_row], expect[mid_row])
-    assert (t.owner == 0).sum() > 0 and t.owner[s.nearest_vertex([5.5, 1.5])] == 0
+    ref = RefGraph(free, (0, 0), (48, 32), lambda p: np.eye(2))
+    sites = np.array([[30.3, 16.4], [38.6, 16.2]])
+    offsets = np.array([0.0, -400.0])
+    naive = _single_label_power_sweep(ref, sites, offsets)
+    D = np.array([ref.sweep(p)[0] for p in sites])
+    exact = np.argmin(D**2 + offsets[:, None], axis=0)  # no exact ties: sites off the lattice
+    assert (naive == 0).sum() == 0
+    assert (exact == 0).sum() > 200 and s.coords[exact == 0, 0].max() < 20
+    assert exact[s.nearest_vertex(sites[0])] == 1  # robot 0 is outside its own cell
+    t = geodesic_voronoi(s, sites, offsets)
+    np.testing.assert_array_equal(t.owner, exact)
+    assert not np.array_equal(t.owner, naive)
 
 
 def test_ties_go_to_the_lowest_index_and_results_are_deterministic():
