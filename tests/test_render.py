@@ -1,7 +1,10 @@
 """Rendering: GL backend handling, MuJoCo views, the numpy overlay, captions and videos.
 
-Tests that need OpenGL skip cleanly when no backend works; on the project's machines EGL
-works through Mesa, so they run. Frame budgets are kept small: CPU rendering is slow.
+Tests that need OpenGL skip cleanly when no backend works, except where ``CI`` is set:
+there a missing backend fails them (CI renders through Mesa's EGL on the CPU). A
+``make_renderer`` that breaks in any other way is an error everywhere, not a skip
+(``gl_available`` only reports ``RenderBackendError`` as "no GL"). Frame budgets are kept
+small: CPU rendering is slow.
 """
 
 from __future__ import annotations
@@ -22,7 +25,11 @@ from coverage_env.render import (OverlayRenderer, RenderBackendError, SceneRende
 from coverage_env.sim import MultiRobotSim
 from coverage_env.sim.robot import PALETTE
 
-needs_gl = pytest.mark.skipif(not gl_available(), reason="no OpenGL backend (EGL/OSMesa) works here")
+from conftest import IN_CI
+
+# where CI is set the GL tests always run, so a missing backend fails them
+needs_gl = pytest.mark.skipif(not IN_CI and not gl_available(),
+                              reason="no OpenGL backend (EGL/OSMesa) works here")
 
 
 @pytest.fixture(scope="module")
@@ -85,6 +92,48 @@ def test_backend_failure_gives_clear_error(monkeypatch) -> None:
     assert "simulated: cannot create GL context" in msg
     assert "MUJOCO_GL=egl" in msg and "MUJOCO_GL=osmesa" in msg and "MUJOCO_GL=glfw" in msg
     assert "libEGL" in msg
+
+
+def test_a_gl_backend_works_where_ci_is_set() -> None:
+    """CI must render: no backend is a failure there (elsewhere a skip, said once here)."""
+    if not IN_CI and not gl_available():
+        pytest.skip("no OpenGL backend (EGL/OSMesa) works here")
+    import mujoco
+
+    m = mujoco.MjModel.from_xml_string(
+        "<mujoco><visual><headlight ambient='1 1 1'/></visual><worldbody><camera name='c' "
+        "pos='0 0 3'/><geom type='box' size='.5 .5 .5' rgba='1 1 1 1'/></worldbody></mujoco>")
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    r = make_renderer(m, 16, 16, probe_on_error=IN_CI)   # raises RenderBackendError
+    try:
+        r.update_scene(d, camera="c")
+        img = r.render()
+    finally:
+        r.close()
+    assert img.shape == (16, 16, 3)
+    assert img[8, 8].min() > 200 and img[0, 0].max() < 100   # the white box, on black
+    assert gl_available()
+
+
+def test_gl_available_does_not_hide_a_broken_make_renderer(monkeypatch) -> None:
+    """Only "no backend" reads as no GL; any other failure of make_renderer propagates."""
+    from coverage_env.render import backend
+
+    def broken(*a, **k):
+        raise TypeError("simulated bug in make_renderer")
+
+    monkeypatch.setattr(backend, "make_renderer", broken)
+    monkeypatch.setattr(backend, "_AVAILABLE", None)
+    with pytest.raises(TypeError, match="simulated bug"):
+        backend.gl_available()
+
+    def no_backend(*a, **k):
+        raise RenderBackendError("simulated: no backend")
+
+    monkeypatch.setattr(backend, "make_renderer", no_backend)
+    monkeypatch.setattr(backend, "_AVAILABLE", None)
+    assert backend.gl_available() is False
 
 
 # ----------------------------------------------------------------------------- MuJoCo views
@@ -307,8 +356,36 @@ def test_record_short_episode(tmp_path: Path) -> None:
     assert vw.path.exists() and vw.frames == 6
 
 
+@needs_gl
 def test_demo_records_and_explores(tmp_path: Path) -> None:
+    """The demo's frames are the MuJoCo view beside the overlay (64 + 2 + 64 px wide)."""
+    import imageio.v2 as iio
+
     from coverage_env.render.demo import record
 
     path, explored = record("lshape", n_robots=2, steps=4, size=64, out=tmp_path / "d.gif")
     assert path.exists() and 0.01 < explored < 1.0
+    frames = iio.mimread(str(path))
+    assert len(frames) == 4 and frames[0].shape[:2] == (64, 130)
+    left = frames[-1][:, :64, :3].astype(int)
+    assert left.std() > 10                                   # a rendered scene, not a blank
+
+
+def test_demo_without_mujoco_only_when_asked(tmp_path: Path, monkeypatch) -> None:
+    """``mujoco_view=False`` gives the overlay alone; without a GL backend the default is
+    an error naming the backends, never a video that silently lacks the MuJoCo half."""
+    import imageio.v2 as iio
+
+    from coverage_env.render import demo, mujoco_view
+
+    path, _ = demo.record("lshape", n_robots=2, steps=2, size=64, out=tmp_path / "o.gif",
+                          mujoco_view=False)
+    assert iio.mimread(str(path))[0].shape[:2] == (64, 64)
+
+    def no_backend(*a, **k):
+        raise RenderBackendError("simulated: no OpenGL backend")
+
+    monkeypatch.setattr(mujoco_view, "make_renderer", no_backend)
+    with pytest.raises(RenderBackendError, match="simulated"):
+        demo.record("lshape", n_robots=2, steps=2, size=64, out=tmp_path / "x.gif")
+    assert not (tmp_path / "x.gif").exists() and not (tmp_path / "x.mp4").exists()

@@ -173,17 +173,25 @@ _AVAILABLE: bool | None = None
 
 
 def gl_available() -> bool:
-    """Whether an off-screen renderer can be created in this process (cached)."""
+    """Whether an off-screen renderer can be created in this process (cached).
+
+    False only when :func:`make_renderer` reports that no backend works
+    (:class:`RenderBackendError`); any other exception is a bug in this package or in
+    MuJoCo and propagates, so that it is not mistaken for a machine without OpenGL.
+    """
     global _AVAILABLE
     if _AVAILABLE is None:
+        m = mujoco.MjModel.from_xml_string(
+            "<mujoco><worldbody><geom size='1'/></worldbody></mujoco>")
         try:
-            m = mujoco.MjModel.from_xml_string(
-                "<mujoco><worldbody><geom size='1'/></worldbody></mujoco>")
             r = make_renderer(m, 8, 8, probe_on_error=False)
+        except RenderBackendError:
+            _AVAILABLE = False
+            return False
+        try:
             r.update_scene(mujoco.MjData(m))
             r.render()
+        finally:
             r.close()
-            _AVAILABLE = True
-        except Exception:
-            _AVAILABLE = False
+        _AVAILABLE = True
     return _AVAILABLE

@@ -40,8 +40,13 @@ def wander(scan, k: int, v: float = 0.4, gain: float = 2.0) -> tuple[float, floa
 
 def record(map_name: str = "office", n_robots: int = 4, steps: int = 150, size: int = 360,
            out: str | Path = "demo.mp4", seed: int = 0, cell_size: float = 0.1,
-           fps: float = 10.0) -> tuple[Path, float]:
+           fps: float = 10.0, *, mujoco_view: bool = True) -> tuple[Path, float]:
     """Simulate ``steps`` control steps and write the video; returns (path, explored fraction).
+
+    Each frame is the MuJoCo top-down view beside the overlay (``2 * size + 2`` pixels
+    wide), or the overlay alone (``size`` wide) with ``mujoco_view=False``.  Where no GL
+    backend works, the default raises :class:`~coverage_env.render.RenderBackendError`
+    (which names the backends and how to choose one) rather than dropping the MuJoCo view.
 
     Parameters
     ----------
@@ -53,10 +58,17 @@ def record(map_name: str = "office", n_robots: int = 4, steps: int = 150, size: 
     cell_size : float
         Planning-grid cell for the explored field.
     fps : float
+    mujoco_view : bool
+        Include the MuJoCo top-down view (needs an OpenGL backend).
+
+    Raises
+    ------
+    RenderBackendError
+        ``mujoco_view`` is set and no OpenGL backend works.
     """
     from ..maps import load_map
     from ..sim import MultiRobotSim, mark_scan
-    from . import OverlayRenderer, SceneRenderer, VideoWriter, caption, format_caption, gl_available, hstack
+    from . import OverlayRenderer, SceneRenderer, VideoWriter, caption, format_caption, hstack
 
     sim = MultiRobotSim(load_map(map_name), n_robots=n_robots, seed=seed)
     grid = sim.map.resample(cell_size)
@@ -64,7 +76,7 @@ def record(map_name: str = "office", n_robots: int = 4, steps: int = 150, size: 
     hit = np.zeros(grid.shape, bool)
     ov = OverlayRenderer(sim.map, size, grid=grid, body_radius=sim.scene.body_radius)
     tracks: list[list[np.ndarray]] = [[] for _ in range(n_robots)]
-    mj = SceneRenderer(sim.model, size, size) if gl_available() else None
+    mj = SceneRenderer(sim.model, size, size) if mujoco_view else None  # raises without GL
     explored = 0.0
     try:
         with VideoWriter(out, fps=fps) as vw:
@@ -98,8 +110,11 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--size", type=int, default=360)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="demo.mp4")
+    p.add_argument("--no-mujoco", action="store_true",
+                   help="overlay only (for machines without an OpenGL backend)")
     a = p.parse_args(argv)
-    path, explored = record(a.map, a.robots, a.steps, a.size, a.out, a.seed)
+    path, explored = record(a.map, a.robots, a.steps, a.size, a.out, a.seed,
+                            mujoco_view=not a.no_mujoco)
     print(f"wrote {path} ({a.steps} frames); explored {100 * explored:.1f}% of the free cells")
 
 
