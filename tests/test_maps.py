@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from coverage_env._assets import assets_dir
 from coverage_env.maps import OccupancyMap, builtin_maps, largest_component, load_map, read_map_server
 
-SHARED_MAPS = Path(__file__).resolve().parents[1].parent / "shared" / "maps"
+from conftest import shared_map
 
 
 def _write_pgm(path: Path, img: np.ndarray) -> None:
@@ -306,16 +306,14 @@ REAL = {  # folder: (shape (nx, ny), resolution)
 
 @pytest.mark.parametrize("name", sorted(REAL))
 def test_real_maps_load(name: str) -> None:
-    folder = SHARED_MAPS / name
-    if not folder.is_dir():
-        pytest.skip(f"{folder} not present")
+    folder = shared_map(name)
     m = load_map(folder)
     shape, res = REAL[name]
     assert m.shape == shape and m.resolution == pytest.approx(res)
     main = m.largest_component()
     assert main.n_free > 0.2 * m.n_free
     if name == "willow":
-        assert 100_000 <= main.n_free <= 115_000    # README: about 109,000
+        assert 100_000 <= main.n_free <= 115_000    # measured 108,671 of 109,207 free cells
     if name == "levine":
         # the light-grey outside (216) counts as free under the default thresholds and joins
         # the white corridors; a lower free_thresh keeps the corridors only, as one component

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import tomllib
 from pathlib import Path
 
 import mujoco
@@ -17,7 +18,9 @@ from coverage_env.sim import (DiffDriveParams, MultiRobotSim, RobotConfig, Scene
                               spawn_poses, wall_boxes, wheel_speeds)
 from coverage_env.sim.walls import boxes_to_mask
 
-SHARED_MAPS = Path(__file__).resolve().parents[1].parent / "shared" / "maps"
+from conftest import shared_map
+
+PINNED = tomllib.loads((Path(__file__).parent / "data" / "pinned.toml").read_text())
 
 
 @pytest.fixture(scope="module")
@@ -118,14 +121,35 @@ def test_merge_boxes_cover_walls_exactly(seed: int, p: float) -> None:
 
 
 def test_wall_box_counts_builtin(lshape, office) -> None:
+    """Exact walls at full resolution; box counts are pinned regression values
+    (tests/data/pinned.toml), the same numbers the README quotes."""
     b, wm, rep = wall_boxes(lshape)
-    assert rep.n_boxes == len(b) <= 12 and rep.blocked_free_cells == 0
+    assert rep.n_boxes == len(b) == PINNED["wall_boxes"]["lshape"]
+    assert rep.blocked_free_cells == 0 and rep.opened_obstacle_cells == 0
     assert np.array_equal(wm.free, lshape.free)
     b, wm, rep = wall_boxes(office)
-    assert len(b) < 300 and rep.blocked_free_cells == 0 and rep.opened_obstacle_cells == 0
+    assert rep.n_boxes == len(b) == PINNED["wall_boxes"]["office"]
+    assert rep.blocked_free_cells == 0 and rep.opened_obstacle_cells == 0
     # the boxes reproduce the map exactly: uncovered cells == free cells
     covered = boxes_to_mask(np.maximum(b, 0), office.shape)
     assert np.array_equal(~covered, office.free)
+
+
+def test_willow_wall_boxes_are_the_readme_figures() -> None:
+    """README: Willow 4,640 boxes at full resolution, 1,754 pooled to 0.2 m at a cost of
+    1.6 % of its free cells.  Counts pinned (tests/data/pinned.toml); the fraction within
+    the README's rounding (1.55 % to 1.65 %); full resolution is exact."""
+    occ = load_map(shared_map("willow"))
+    b, wm, rep = wall_boxes(occ)
+    assert rep.n_boxes == len(b) == PINNED["wall_boxes"]["willow_full"]
+    assert rep.blocked_free_cells == 0 and rep.opened_obstacle_cells == 0
+    floor = occ.largest_component()                  # the scene keeps the robots' component
+    assert np.array_equal(wm.free, floor.free)
+    assert not (boxes_to_mask(np.maximum(b, 0), occ.shape) & floor.free).any()  # no box on the floor
+    _, wm, rep = wall_boxes(occ, cell_size=0.2)
+    assert rep.n_boxes == PINNED["wall_boxes"]["willow_pooled_0_2"]
+    assert 0.0155 <= rep.blocked_fraction < 0.0165
+    assert rep.blocked_fraction == pytest.approx(rep.blocked_free_cells / floor.n_free)
 
 
 def test_wall_simplification_reports_cost(office) -> None:
@@ -380,10 +404,7 @@ REAL = {"willow": {}, "intel": {}, "levine": {"free_thresh": 0.1}, "stata": {}}
 
 @pytest.mark.parametrize("name", sorted(REAL))
 def test_real_maps_build_and_step(name: str, in_tmp) -> None:
-    folder = SHARED_MAPS / name
-    if not folder.is_dir():
-        pytest.skip(f"{folder} not present")
-    occ = load_map(folder, **REAL[name])
+    occ = load_map(shared_map(name), **REAL[name])
     cfg = SceneConfig(wall_cell_size=0.2 if occ.resolution < 0.2 else None)
     sim = MultiRobotSim(occ, n_robots=4, seed=0, config=cfg)
     assert 0 < sim.scene.walls.n_boxes < 5000
@@ -429,8 +450,13 @@ def test_sim_benchmark_runs(capsys) -> None:
     res = main(["--quick", "--no-render", "--maps", "lshape"])
     out = capsys.readouterr().out
     assert "control step" in out and "rays/s" in out
-    assert res["office"]["wall_boxes"] == 36 and res["office"]["control_step_ms"] > 0
-    assert res["walls"]["lshape/full"].n_boxes == 6
+    # the bench's scene is the office with its exact walls (pinned count, as above)
+    assert res["office"]["wall_boxes"] == PINNED["wall_boxes"]["office"]
+    assert res["walls"]["lshape/full"].n_boxes == PINNED["wall_boxes"]["lshape"]
+    # the control step is the physics plus the lidar, and the report prints what it returns
+    o = res["office"]
+    assert o["control_step_ms"] == pytest.approx(o["physics_ms"] + o["lidar_ms"], rel=1e-9)
+    assert f"control step             {o['control_step_ms']:6.2f} ms" in out
 
 
 def test_mark_scan_sees_free_cells_and_hits_walls(lshape) -> None:
