@@ -199,6 +199,11 @@ class MultiRobotSim:
         self._angles_rel = [h.config.angles() for h in r]
         self._ray_buf = [(np.zeros(3 * len(a)), np.zeros(len(a)), np.zeros(len(a), np.int32))
                          for a in self._angles_rel]
+        geom_robot = np.full(self.model.ngeom, -1, np.int64)
+        for h in r:
+            geom_robot[list(h.geoms)] = h.index
+        self._geom_robot = geom_robot
+        self._geom_wall = self.model.geom_group == GROUP_WALLS
         self._geomgroup = np.zeros(6, np.uint8)
         self._geomgroup[[GROUP_WALLS, GROUP_ROBOT]] = 1
         self.reset(poses)
@@ -390,6 +395,37 @@ class MultiRobotSim:
         """Run all stability checks on the current state; the problem found, or None."""
         err = self._check_physics() or self._check_plausible()
         return None if err is None else err[0]
+
+    def contacts(self) -> np.ndarray:
+        """Which robots touch a wall or another robot now, bool per robot.
+
+        Read from MuJoCo's contact list after the last physics step (wheels on the floor
+        are not contacts of interest; the floor is in neither group).
+
+        Examples
+        --------
+        >>> from coverage_env.maps import load_map
+        >>> from coverage_env.sim import MultiRobotSim
+        >>> sim = MultiRobotSim(load_map("lshape"), poses=[(1, 1, 0), (8.5, 8.5, 0)])
+        >>> sim.contacts().tolist()
+        [False, False]
+        """
+        d = self.data
+        out = np.zeros(self.n_robots, dtype=bool)
+        if d.ncon == 0:
+            return out
+        g = d.contact.geom[: d.ncon]
+        r1, r2 = self._geom_robot[g[:, 0]], self._geom_robot[g[:, 1]]
+        w1, w2 = self._geom_wall[g[:, 0]], self._geom_wall[g[:, 1]]
+        hit_wall = ((r1 >= 0) & w2) | ((r2 >= 0) & w1)
+        both = (r1 >= 0) & (r2 >= 0) & (r1 != r2)
+        for k in np.concatenate([r1[hit_wall & (r1 >= 0)], r2[hit_wall & (r2 >= 0)], r1[both], r2[both]]):
+            out[k] = True
+        return out
+
+    def robot_geoms(self) -> np.ndarray:
+        """Robot index of each geom (-1 for geoms of no robot), shape (ngeom,)."""
+        return self._geom_robot.copy()
 
     # ------------------------------------------------------------------ sensing
     def lidar(self, robots: Sequence[int] | None = None) -> LidarScan:

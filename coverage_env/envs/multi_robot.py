@@ -1,0 +1,466 @@
+"""Multi-robot coverage and exploration as a PettingZoo ``ParallelEnv``.
+
+``coverage_env.parallel_env(scenario, **overrides)`` -- the scenarios are listed in
+:mod:`coverage_env.tasks.scenarios` (and the README); ``coverage_env.env(...)`` is the AEC
+version (PettingZoo's ``parallel_to_aec``).
+
+>>> import coverage_env
+>>> env = coverage_env.parallel_env("l_shape_coverage", max_cycles=5)
+>>> obs, infos = env.reset(seed=0)
+>>> env.agents
+['robot_0', 'robot_1', 'robot_2']
+>>> obs["robot_0"]["maps"].shape, obs["robot_0"]["maps"].dtype
+((200, 200, 3), dtype('float32'))
+>>> actions = {a: env.action_space(a).sample() for a in env.agents}
+>>> obs, rewards, terms, truncs, infos = env.step(actions)
+>>> sorted(infos["robot_0"])[:4]
+['H', 'H_k', 'at_rest', 'collisions']
+
+Agents
+    ``robot_0 ... robot_{n-1}``, a fixed set that ends together (termination or truncation
+    of the whole team; no agent leaves early).  All share one action and one observation
+    space object.
+
+Action
+    ``Box(-1, 1, (2,), float32)``: normalised ``(forward, turn)``, scaled to the robot's
+    limits (``RobotConfig.max_linear`` m/s, ``max_angular`` rad/s) and clipped.  One step is
+    0.1 s of simulated time (20 physics steps of 5 ms).
+
+Observation (``obs_layout="global"``, a ``Dict``; every leaf float32)
+    ``maps``: ``(nx, ny, 3)`` image of the planning grid, x first (``[ix, iy]``, ``iy = 0`` the
+    bottom row), channels: 0 the team's entropy / ln 2 (0 on coverage tasks, whose map is
+    known), 1 the occupancy probability (the known map 0 / 1 on coverage tasks, the team's
+    belief on exploration tasks), 2 this robot's own cell (1 there, else 0).
+    ``pose``: own world ``(x, y, yaw)``.  ``positions``: ``(n, 2)`` world positions of all
+    robots, in index order.  ``radii``: ``(n,)`` sensor radii (m).
+    ``obs_layout="egocentric"``: ``maps`` is a ``window x window`` crop centred on the robot's
+    cell (outside the grid: entropy 0, occupancy 1).  ``obs_layout="flat"``: the global Dict
+    flattened into one ``Box`` by ``gymnasium.spaces.flatten`` (keys in sorted order).
+    ``state()``: entropy / ln 2 and occupancy of the whole grid, raveled, then all poses.
+
+Reward
+    One team reward, copied to every agent: ``(H_{t-1} - H_t) / H_0`` plus
+    ``collision_penalty`` times the robots in contact (default 0), so an episode's rewards
+    sum to ``1 - H_T / H_0``.  On exploration tasks ``H`` is not monotone: it drops as space
+    is explored, rises as the last unexplored cells are far away, then collapses; rewards
+    are negative in between.
+
+Infos (per agent; the same float keys at reset and at every step)
+    ``H``, ``H_k`` (this robot's cell term), ``explored_fraction`` (of the truly free,
+    reachable cells, entropy below ``tau``; 1 on coverage tasks), ``collisions`` (this robot
+    touches a wall or a robot, 0/1), ``collisions_total``, ``reward_coverage``,
+    ``reward_collision`` (the two terms of the reward), ``speed_ref`` (this robot's reference
+    speed ``|u_k|``), ``at_rest``, ``sim_failure`` (1 after a physics blow-up, which ends the
+    episode), ``step``.
+
+Episode end
+    Termination: exploration tasks when every reachable cell is explored (``explore_done``
+    of them, 0.999 by default: a few cells beside walls may be crossed by no ray); coverage tasks
+    when the team is at rest (every ``|u_k| < rest_tol`` for ``rest_steps`` steps); any task
+    on a physics failure.  Truncation: exactly at ``max_cycles``.  The final step's infos
+    carry the episode's metrics.
+
+Rendering
+    ``"rgb_array"``: the top-down MuJoCo frame (off-screen, EGL) beside the coverage overlay
+    (entropy or the cells, boundaries, robots, tracks, sensor radii, a caption with step, H
+    and explored).  ``"human"``: MuJoCo's viewer, opened at the first ``render()``; without a
+    display it warns once and renders nothing.  ``render()`` takes and ignores positional
+    arguments (RLlib passes one); ``close()`` may be called twice.
+
+Seeding and pickling
+    One generator per env, made in ``reset(seed)`` (start poses); the rest is deterministic,
+    so a seed fixes the episode bit for bit given the actions.  ``reset(options={"poses":
+    [[x, y, yaw], ...]})`` places the team (an error for a pose off the floor or overlapping
+    robots).  A pickled env unpickles as a fresh env of the same scenario (the episode in
+    progress stays behind).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import warnings
+from typing import Any
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+
+from ..exploration import OccupancyBelief, explored_fraction
+from ..maps import load_map
+from ..sim import MultiRobotSim, RobotConfig, SceneConfig, spawn_poses
+from ..tasks import Scenario, TeamGeometry, TeamPlanner, get_scenario
+
+__all__ = ["CoverageParallelEnv", "INFO_KEYS"]
+
+LN2 = math.log(2.0)
+
+#: The info keys of every agent, at reset and at every step (all floats).
+INFO_KEYS = ("H", "H_k", "explored_fraction", "collisions", "collisions_total", "reward_coverage",
+             "reward_collision", "speed_ref", "at_rest", "sim_failure", "step")
+
+
+class CoverageParallelEnv(ParallelEnv):
+    """See the module docstring.
+
+    Parameters
+    ----------
+    scenario : str or Scenario
+        A registered name (``office_exploration``, ...) or a :class:`Scenario`.
+    render_mode : {None, "rgb_array", "human"}
+    **overrides
+        Scenario fields to replace (``n_robots``, ``map``, ``sensor_radius``, ``cell_size``,
+        ``max_cycles``, ``obs_layout``, eq. 10's ``tau`` ...); an unknown key is an error.
+    """
+
+    metadata = {"name": "coverage_env_v0", "render_modes": ["human", "rgb_array"], "render_fps": 10,
+                "is_parallelizable": True}
+
+    def __init__(self, scenario: str | Scenario = "office_exploration", render_mode: str | None = None,
+                 **overrides: Any) -> None:
+        if render_mode not in (None, "human", "rgb_array"):
+            raise ValueError(f"render_mode must be None, 'human' or 'rgb_array', got {render_mode!r}")
+        self.spec_ = get_scenario(scenario, **overrides)
+        self.render_mode = render_mode
+        self._init_args = (scenario, render_mode, overrides)
+        s = self.spec_
+        occ = load_map(s.map, keep_largest=True)
+        coarse = s.cell_size is not None and s.cell_size > occ.resolution * (1 + 1e-9)
+        config = SceneConfig(wall_cell_size=s.cell_size if coarse else None)
+        radii = s.radii()
+        robots = [RobotConfig(lidar_range=r, lidar_rays=s.lidar_rays) for r in radii]
+        self.sim = MultiRobotSim(occ, n_robots=s.n_robots, robots=robots, config=config, seed=0,
+                                 strict=False)
+        self.grid = self.sim.map.resample(s.cell_size) if coarse else self.sim.map
+        truth = self.grid.free
+        if coarse:  # score only planning cells that are entirely floor (no half walls)
+            truth = truth & self.sim.map.resample(s.cell_size, min_free_fraction=1.0).free
+        self.truth_free = truth
+        self.n = s.n_robots
+        self.possible_agents = [f"robot_{i}" for i in range(self.n)]
+        self.agents: list[str] = []
+        self._index = {a: i for i, a in enumerate(self.possible_agents)}
+        self.radii = np.asarray(radii, dtype=np.float32)
+        self.max_linear = np.array([r.max_linear for r in robots])
+        self.max_angular = np.array([r.max_angular for r in robots])
+        self.body_radius = float(self.sim.scene.body_radius)
+        self.exploration = s.task == "exploration"
+        self.planner = TeamPlanner(
+            self.grid.shape, self.grid.resolution, self.grid.origin, task=s.task,
+            free=None if self.exploration else self.grid.free, radii=radii, tau=s.tau,
+            eps_phi=s.eps_phi, eps_zeta=s.eps_zeta, occupied_threshold=s.occupied_threshold)
+        self.belief = (OccupancyBelief(self.grid, p_hit=s.p_hit, p_miss=s.p_miss, tau=s.tau,
+                                       tau_prime=s.tau_prime, occupied_threshold=s.occupied_threshold)
+                       if self.exploration else None)
+        self._robot_geom = self.sim.robot_geoms()
+        self._build_spaces()
+        self._rng: np.random.Generator | None = None
+        self._renderer = None
+        self._overlay = None
+        self._viewer = None
+        self._warned_display = False
+        self._t = 0
+        self.geometry: TeamGeometry | None = None
+
+    # ------------------------------------------------------------------ spaces
+    def _build_spaces(self) -> None:
+        s, (nx, ny) = self.spec_, self.grid.shape
+        corners = np.array([self.grid.local_to_world([x, y]) for x in (0, self.grid.size_m[0])
+                            for y in (0, self.grid.size_m[1])])
+        lo = (corners.min(axis=0) - 1.0).astype(np.float32)
+        hi = (corners.max(axis=0) + 1.0).astype(np.float32)
+        self._xy_lo, self._xy_hi = lo, hi
+        side = (s.window, s.window) if s.obs_layout == "egocentric" else (nx, ny)
+        maps = spaces.Box(0.0, 1.0, side + (3,), np.float32)
+        pose = spaces.Box(np.array([lo[0], lo[1], -np.pi], np.float32),
+                          np.array([hi[0], hi[1], np.pi], np.float32), dtype=np.float32)
+        pos = spaces.Box(np.tile(lo, (self.n, 1)), np.tile(hi, (self.n, 1)), dtype=np.float32)
+        radii = spaces.Box(0.0, np.float32(1e3), (self.n,), np.float32)
+        self._dict_space = spaces.Dict({"maps": maps, "pose": pose, "positions": pos, "radii": radii})
+        self._obs_space = (spaces.flatten_space(self._dict_space) if s.obs_layout == "flat"
+                           else self._dict_space)
+        self._act_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        n_state = 2 * nx * ny + 3 * self.n
+        st_lo = np.concatenate([np.zeros(2 * nx * ny, np.float32), np.tile(pose.low, self.n)])
+        st_hi = np.concatenate([np.ones(2 * nx * ny, np.float32), np.tile(pose.high, self.n)])
+        self.state_space = spaces.Box(st_lo, st_hi, (n_state,), np.float32)
+
+    def observation_space(self, agent: str) -> spaces.Space:
+        self._check_agent(agent)
+        return self._obs_space
+
+    def action_space(self, agent: str) -> spaces.Space:
+        self._check_agent(agent)
+        return self._act_space
+
+    def _check_agent(self, agent: str) -> None:
+        if agent not in self._index:
+            raise KeyError(f"unknown agent {agent!r}; agents are {self.possible_agents}")
+
+    @property
+    def scenario(self) -> Scenario:
+        """The scenario (with overrides applied)."""
+        return self.spec_
+
+    # ------------------------------------------------------------------ episode
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        if seed is not None or self._rng is None:
+            self._rng = np.random.default_rng(seed)
+        options = dict(options or {})
+        poses = options.pop("poses", None)
+        if options:
+            raise ValueError(f"unknown reset option(s) {sorted(options)}; valid: ['poses']")
+        if poses is None:
+            poses = spawn_poses(self.sim.map, self.n, rng=self._rng, body_radius=self.body_radius)
+        else:
+            poses = np.asarray(poses, dtype=float)
+            if poses.ndim == 2 and poses.shape == (self.n, 2):
+                poses = np.column_stack([poses, np.zeros(self.n)])
+            if poses.shape != (self.n, 3):
+                raise ValueError(f"options['poses'] must have shape ({self.n}, 3) or ({self.n}, 2), "
+                                 f"got {poses.shape}")
+        self.sim.reset(poses)  # ValueError for a pose off the floor or overlapping robots
+        self.agents = list(self.possible_agents)
+        self._t = 0
+        self._rest = 0
+        self._failed = False
+        self._collisions_total = np.zeros(self.n)
+        self._tracks = [[p[:2].copy()] for p in self.sim.poses()]
+        if self.belief is not None:
+            self.belief.reset()
+        self._sense()
+        geo = self._geometry()
+        self._H0 = max(geo.H, 1e-300)
+        self._H_prev = geo.H
+        contacts = self.sim.contacts()
+        info = self._infos(geo, contacts, 0.0, np.zeros(self.n), at_rest=False)
+        return self._observations(), info
+
+    def step(self, actions: dict):
+        if not self.agents:
+            raise RuntimeError("step() called on a finished episode; call reset() first")
+        cmd = self._commands(actions)
+        out = self.sim.step(cmd)
+        self._t += 1
+        failed = not out["ok"]
+        if failed:  # the blow-up ends the episode; observations keep the last sane state
+            self._failed = True
+            geo = self.geometry
+            contacts = np.zeros(self.n, bool)
+            r_cov = 0.0
+        else:
+            self._sense()
+            for k, p in enumerate(self.sim.poses()):
+                tr = self._tracks[k]
+                tr.append(p[:2].copy())
+                if len(tr) > 600:
+                    del tr[:100]
+            geo = self._geometry()
+            contacts = self.sim.contacts()
+            r_cov = (self._H_prev - geo.H) / self._H0 + 0.0
+            self._H_prev = geo.H
+        self._collisions_total += contacts
+        r_col = -self.spec_.collision_penalty * float(contacts.sum()) + 0.0  # no -0.0
+        speed = np.linalg.norm(geo.velocity, axis=1)
+        self._rest = self._rest + 1 if np.all(speed < self.spec_.rest_tol) else 0
+        at_rest = self._rest >= self.spec_.rest_steps
+        done = (self._explored(geo) >= self.spec_.explore_done) if self.exploration else at_rest
+        done = done or failed
+        trunc = self._t >= self.spec_.max_cycles
+        infos = self._infos(geo, contacts, r_cov, np.full(self.n, r_col), at_rest=at_rest)
+        obs = self._observations()
+        reward = float(r_cov + r_col)
+        rewards = {a: reward for a in self.agents}
+        terms = {a: bool(done) for a in self.agents}
+        truncs = {a: bool(trunc and not done) for a in self.agents}
+        if done or trunc:
+            self.agents = []
+        return obs, rewards, terms, truncs, infos
+
+    def _commands(self, actions: dict) -> np.ndarray:
+        if not isinstance(actions, dict):
+            raise TypeError(f"actions must be a dict agent -> action, got {type(actions).__name__}")
+        unknown = sorted(set(actions) - set(self.agents))
+        if unknown:
+            raise KeyError(f"actions for unknown agent(s) {unknown}; agents are {self.agents}")
+        missing = [a for a in self.agents if a not in actions]
+        if missing:
+            raise KeyError(f"no action for agent(s) {missing}: every agent acts every step")
+        cmd = np.zeros((self.n, 2))
+        for a, act in actions.items():
+            v = np.asarray(act, dtype=np.float64)
+            if v.shape != (2,):
+                raise ValueError(f"action of {a} must have shape (2,), got {v.shape}")
+            if not np.all(np.isfinite(v)):
+                raise ValueError(f"action of {a} is not finite: {v.tolist()}")
+            cmd[self._index[a]] = np.clip(v, -1.0, 1.0)
+        cmd[:, 0] *= self.max_linear
+        cmd[:, 1] *= self.max_angular
+        return cmd
+
+    # ------------------------------------------------------------------ sensing and geometry
+    def _sense(self) -> None:
+        if self.belief is None:
+            return
+        scan = self.sim.lidar()
+        # rays that end on another robot saw free space up to it, but no wall
+        miss_only = [h & (self._robot_geom[np.maximum(g, 0)] >= 0) for h, g in zip(scan.hit, scan.geom)]
+        self.belief.update(scan, miss_only=miss_only)
+
+    def _maps(self) -> tuple[np.ndarray, np.ndarray]:
+        """The team's maps as observed (float32): entropy / ln 2 and occupancy probability."""
+        if self.belief is None:
+            ent = np.zeros(self.grid.shape, np.float32)
+            occ = (~self.grid.free).astype(np.float32)
+        else:
+            ent = (self.belief.entropy * (1.0 / LN2)).astype(np.float32)
+            np.clip(ent, 0.0, 1.0, out=ent)
+            occ = self.belief.probability.astype(np.float32)
+        return ent, occ
+
+    def _positions32(self) -> np.ndarray:
+        p = self.sim.poses()
+        return np.clip(p[:, :2], self._xy_lo, self._xy_hi).astype(np.float32)
+
+    def _geometry(self) -> TeamGeometry:
+        ent, occ = self._maps()
+        self._ent32, self._occ32 = ent, occ
+        geo = self.planner(self._positions32(), ent, occ) if self.exploration else self.planner(self._positions32())
+        self.geometry = geo
+        return geo
+
+    def _explored(self, geo: TeamGeometry) -> float:
+        if self.belief is None:
+            return 1.0
+        return explored_fraction(self.belief.entropy, self.truth_free, self.spec_.tau)
+
+    def explored_fraction(self) -> float:
+        """Fraction of the truly free, reachable planning cells explored so far."""
+        return self._explored(self.geometry)
+
+    # ------------------------------------------------------------------ outputs
+    def _observations(self) -> dict:
+        ent, occ = self._ent32, self._occ32
+        poses = self.sim.poses()
+        pos32 = self._positions32()
+        s = self.spec_
+        cells = self.grid.world_to_cell(pos32[:, 0], pos32[:, 1])
+        cells = np.clip(np.asarray(cells).reshape(-1, 2), 0, np.array(self.grid.shape) - 1)
+        shared = np.stack([ent, occ, np.zeros_like(ent)], axis=-1)
+        out = {}
+        for a in self.agents:
+            k = self._index[a]
+            ci, cj = int(cells[k, 0]), int(cells[k, 1])
+            if s.obs_layout == "egocentric":
+                maps = self._window(shared, ci, cj)
+                maps[s.window // 2, s.window // 2, 2] = 1.0
+            else:
+                maps = shared.copy()
+                maps[ci, cj, 2] = 1.0
+            yaw = (poses[k, 2] + np.pi) % (2 * np.pi) - np.pi
+            o = {"maps": maps, "pose": np.array([pos32[k, 0], pos32[k, 1], yaw], np.float32),
+                 "positions": pos32.copy(), "radii": self.radii.copy()}
+            out[a] = spaces.flatten(self._dict_space, o).astype(np.float32) if s.obs_layout == "flat" else o
+        return out
+
+    def _window(self, shared: np.ndarray, ci: int, cj: int) -> np.ndarray:
+        w = self.spec_.window
+        h = w // 2
+        out = np.zeros((w, w, 3), np.float32)
+        out[..., 1] = 1.0
+        nx, ny = self.grid.shape
+        x0, y0 = ci - h, cj - h
+        sx, sy = max(0, x0), max(0, y0)
+        ex, ey = min(nx, x0 + w), min(ny, y0 + w)
+        out[sx - x0:ex - x0, sy - y0:ey - y0] = shared[sx:ex, sy:ey]
+        out[..., 2] = 0.0
+        return out
+
+    def _infos(self, geo: TeamGeometry, contacts, r_cov: float, r_col: np.ndarray, at_rest: bool) -> dict:
+        explored = self._explored(geo)
+        speed = np.linalg.norm(geo.velocity, axis=1)
+        infos = {}
+        for a in self.possible_agents if not self.agents else self.agents:
+            k = self._index[a]
+            infos[a] = {
+                "H": float(geo.H), "H_k": float(geo.H_k[k]), "explored_fraction": float(explored),
+                "collisions": float(contacts[k]), "collisions_total": float(self._collisions_total[k]),
+                "reward_coverage": float(r_cov), "reward_collision": float(r_col[k]),
+                "speed_ref": float(speed[k]), "at_rest": float(at_rest),
+                "sim_failure": float(self._failed), "step": float(self._t),
+            }
+        return infos
+
+    def state(self) -> np.ndarray:
+        p = self.sim.poses().astype(np.float32)
+        p[:, :2] = np.clip(p[:, :2], self._xy_lo, self._xy_hi)
+        p[:, 2] = (p[:, 2] + np.pi) % (2 * np.pi) - np.pi
+        return np.concatenate([self._ent32.ravel(), self._occ32.ravel(), p.ravel()]).astype(np.float32)
+
+    # ------------------------------------------------------------------ rendering
+    def render(self, *args: Any, **kwargs: Any):
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+            return None
+        if self.geometry is None:
+            raise RuntimeError("call reset() before render()")
+        if self.render_mode == "human":
+            return self._render_human()
+        return self.frame()
+
+    def frame(self) -> np.ndarray:
+        """The ``rgb_array`` frame: MuJoCo's top-down view beside the coverage overlay."""
+        from ..render import OverlayRenderer, SceneRenderer, caption, format_caption, hstack
+
+        size = self.spec_.render_size
+        if self._renderer is None:
+            self._renderer = SceneRenderer(self.sim.model, size, size)
+            self._overlay = OverlayRenderer(self.sim.map, size, grid=self.grid, body_radius=self.body_radius)
+        geo = self.geometry
+        owner = self.planner.space.to_grid(geo.tess.owner, fill=-1).astype(np.int32)
+        field = self._ent32.astype(np.float64) if self.exploration else None
+        over = self._overlay.draw(field=field, field_range=(0.0, 1.0) if field is not None else None,
+                                  owner=owner, poses=self.sim.poses(),
+                                  trajectories=[np.array(t) for t in self._tracks],
+                                  radii=self.radii.tolist())
+        img = hstack([self._renderer.topdown(self.sim.data), over])
+        explored = self._explored(geo) if self.exploration else None
+        return caption(img, format_caption(step=self._t, H=geo.H, explored=explored))
+
+    def _render_human(self):
+        if self._viewer is None:
+            if os.name == "posix" and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+                if not self._warned_display:
+                    warnings.warn("render_mode='human' needs a display (DISPLAY is not set); rendering "
+                                  "nothing. Use render_mode='rgb_array' headless.", stacklevel=3)
+                    self._warned_display = True
+                return None
+            import mujoco.viewer
+
+            self._viewer = mujoco.viewer.launch_passive(self.sim.model, self.sim.data)
+        if self._viewer.is_running():
+            self._viewer.sync()
+        return None
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._viewer is not None:
+            try:
+                self._viewer.close()
+            finally:
+                self._viewer = None
+
+    # ------------------------------------------------------------------ pickling
+    def __getstate__(self) -> dict:
+        return {"init": self._init_args}
+
+    def __setstate__(self, state: dict) -> None:
+        scenario, render_mode, overrides = state["init"]
+        self.__init__(scenario, render_mode, **overrides)
+
+    def __repr__(self) -> str:
+        return f"CoverageParallelEnv({self.spec_.id}, n_robots={self.n}, grid={self.grid.shape})"
+

@@ -1,0 +1,105 @@
+"""Low-level control: a desired planar velocity -> a differential-drive command, and the
+safety layer that keeps it off walls, computed from the observed occupancy grid.
+
+Examples
+--------
+>>> import numpy as np
+>>> from coverage_env.policies.control import unicycle_command
+>>> v, w = unicycle_command(np.array([0.3, 0.0]), yaw=0.0, max_linear=0.5, max_angular=2.5)
+>>> round(v, 3), round(w, 3)                      # straight ahead
+(0.3, 0.0)
+>>> v, w = unicycle_command(np.array([0.0, 0.3]), yaw=0.0, max_linear=0.5, max_angular=2.5)
+>>> round(v, 3), w > 0                            # target to the left: turn on the spot first
+(0.0, True)
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["unicycle_command", "WallGuard"]
+
+
+def unicycle_command(v_des: np.ndarray, yaw: float, max_linear: float, max_angular: float, *,
+                     heading_gain: float = 3.0, turn_in_place: float = math.radians(60),
+                     deadband: float = 0.02) -> tuple[float, float]:
+    """Turn-then-drive: ``(v, omega)`` that tracks the world velocity ``v_des`` (m/s).
+
+    The robot turns towards ``v_des`` at ``heading_gain`` times its heading error and drives
+    at ``|v_des| cos^2(error)``, not at all while the error exceeds ``turn_in_place``; speeds
+    below ``deadband`` are zero (no creeping).
+    """
+    speed = float(np.hypot(v_des[0], v_des[1]))
+    if speed < deadband:
+        return 0.0, 0.0
+    err = (math.atan2(v_des[1], v_des[0]) - yaw + math.pi) % (2 * math.pi) - math.pi
+    omega = max(-max_angular, min(max_angular, heading_gain * err))
+    v = 0.0 if abs(err) > turn_in_place else min(max_linear, speed) * math.cos(err) ** 2
+    return v, omega
+
+
+class WallGuard:
+    """Keeps commanded velocities off walls the team has seen (occupancy > ``threshold``).
+
+    ``slide``: the component of the velocity that points into the nearest wall within
+    ``slide_radius`` of the robot's centre is removed (the robot slides along walls instead
+    of pressing into them, the failure of the literal Lloyd law next to obstacles);
+    ``govern``: the speed is capped by the clearance ahead (within ``cone`` of the heading).
+
+    Parameters
+    ----------
+    shape, resolution, origin : grid geometry (chart = the grid's local frame)
+    body_radius : float
+        Robot radius, m.
+    """
+
+    def __init__(self, shape, resolution: float, body_radius: float, *, slide_radius: float = 0.4,
+                 look_ahead: float = 0.8, threshold: float = 0.6, cone: float = math.radians(35)) -> None:
+        self.shape = tuple(shape)
+        self.h = float(resolution)
+        self.body = float(body_radius)
+        self.slide_radius = float(slide_radius)
+        self.look_ahead = float(look_ahead)
+        self.threshold = float(threshold)
+        self.cone = float(cone)
+        r = int(math.ceil(max(slide_radius, look_ahead) / self.h)) + 1
+        di, dj = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="ij")
+        self._di, self._dj = di.ravel(), dj.ravel()
+        self._r = r
+
+    def _walls_near(self, occ: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """Chart offsets (m) from ``p`` to the centres of nearby occupied cells, (M, 2)."""
+        ci, cj = int(p[0] // self.h), int(p[1] // self.h)
+        i, j = ci + self._di, cj + self._dj
+        inside = (i >= 0) & (i < self.shape[0]) & (j >= 0) & (j < self.shape[1])
+        wall = np.ones(i.shape, bool)   # outside the grid counts as wall
+        wall[inside] = occ[i[inside], j[inside]] > self.threshold
+        centres = (np.column_stack([i[wall], j[wall]]) + 0.5) * self.h
+        return centres - p
+
+    def apply(self, v_chart: np.ndarray, p_chart: np.ndarray, occ: np.ndarray) -> np.ndarray:
+        """The guarded chart velocity."""
+        off = self._walls_near(occ, p_chart)
+        if off.shape[0] == 0:
+            return v_chart
+        dist = np.linalg.norm(off, axis=1) - 0.5 * self.h   # to the cell's near side, roughly
+        v = v_chart.astype(float).copy()
+        k = int(np.argmin(dist))
+        if dist[k] < self.slide_radius:
+            n = off[k] / max(np.linalg.norm(off[k]), 1e-9)
+            into = float(v @ n)
+            if into > 0:
+                v -= into * n
+        speed = float(np.linalg.norm(v))
+        if speed > 1e-9:
+            d = v / speed
+            along = off @ d
+            ahead = (along > 0) & (along > np.cos(self.cone) * np.linalg.norm(off, axis=1))
+            if ahead.any():
+                clear = float(dist[ahead].min()) - self.body
+                cap = max(0.05, 1.2 * clear)
+                if speed > cap:
+                    v *= cap / speed
+        return v

@@ -1,0 +1,343 @@
+"""The reference policy: the paper's geodesic Lloyd law with its Section 5.2 greedy fallback.
+
+:class:`GeodesicLloydPolicy` maps the team's observations to actions:
+
+1. **The control law** (eq. 9; eq. 6 where the metric is anisotropic): each robot's desired
+   velocity is ``u_k = sum_{q in V_k} d z phi dA / sum phi dA`` on the tessellation of the
+   team's maps (:class:`~coverage_env.tasks.TeamPlanner`, the one the env's reward uses, so
+   it is computed once per step), scaled by ``gain`` and capped at the robot's top speed.
+   ``z`` has metric length 1, i.e. chart length ``1 / sqrt(zeta)``, which is large in
+   explored space; only the cap bounds the speed there, on purpose.
+2. **The greedy fallback** (exploration): a robot whose control vanishes (``|u| < u_min``)
+   while its cell still holds density above ``eps_phi``, or that has moved less than
+   ``stuck_distance`` in ``stuck_steps``, or whose law the wall guard has cancelled for
+   ``pressed_steps`` (density behind a wall: wall interiors and the building's outside stay
+   unexplored for ever and pull the law into walls), heads for the nearest frontier cell (entropy above
+   ``tau`` next to explored free space; targets a teammate already claimed cost extra) along
+   the shortest path on the team's map, and commits to it for ``commit_steps`` (re-targeting
+   when the target has been seen; blacklisting it when the robot gets stuck), then returns to
+   the law.  A prototype found that switching back after a short greedy spell makes robots
+   swing between two places for 1000+ steps; committing fixed it.
+3. **Safety and drive**: the component of the velocity into the nearest wall the team has
+   seen is dropped and the speed is capped by the clearance ahead
+   (:class:`~coverage_env.policies.control.WallGuard`), then a turn-then-drive controller makes
+   the differential-drive command (:func:`~coverage_env.policies.control.unicycle_command`).
+
+It reads observations only (the ``global`` layout's maps, positions and poses) plus the
+env's static description (grid geometry, robot limits, the scenario's parameters), never
+the simulator.  Robots the scenario marks ``external`` get no action from it.
+
+Examples
+--------
+>>> import coverage_env
+>>> from coverage_env.policies import GeodesicLloydPolicy
+>>> env = coverage_env.parallel_env("l_shape_coverage", max_cycles=20)
+>>> policy = GeodesicLloydPolicy(env)
+>>> obs, infos = env.reset(seed=0)
+>>> H0 = infos["robot_0"]["H"]
+>>> policy.reset()
+>>> while env.agents:
+...     obs, rewards, terms, truncs, infos = env.step(policy(obs))
+>>> bool(infos["robot_0"]["H"] < 0.9 * H0)          # 2 s of Lloyd lowers H
+True
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import ndimage
+
+from ..geometry import geodesic_voronoi
+from ..tasks import TeamGeometry, TeamPlanner
+from .control import WallGuard, unicycle_command
+
+__all__ = ["GeodesicLloydPolicy"]
+
+LN2 = math.log(2.0)
+
+
+@dataclass
+class _Robot:
+    mode: str = "lloyd"            # "lloyd" or "goto"
+    target: int = -1               # vertex
+    to_target: np.ndarray | None = None  # distance to the target per vertex
+    field_age: int = 0
+    until: int = 0                 # step at which the commitment ends
+    history: deque = field(default_factory=lambda: deque(maxlen=40))
+    blacklist: np.ndarray | None = None  # vertices it failed to reach (a disc round each)
+    pressed: int = 0               # steps in a row the wall guard cancelled most of the law
+
+
+class GeodesicLloydPolicy:
+    """The geodesic-Lloyd reference policy (see the module docstring).
+
+    Parameters
+    ----------
+    env : CoverageParallelEnv
+        Read for its static description only (``scenario``, ``grid`` geometry, robot
+        limits); the policy works from the observations it is given.
+    gain : float
+        Velocity per metre of ``u`` (1/s).
+    u_min : float
+        ``|u|`` (m) below which the law counts as vanished (exploration fallback).
+    commit_steps, stuck_steps, stuck_distance : int, int, float
+        Fallback commitment and stuck detection.
+    """
+
+    def __init__(self, env, *, gain: float = 1.0, u_min: float = 0.15, commit_steps: int = 150,
+                 stuck_steps: int = 40, stuck_distance: float = 0.1, claim_radius: float = 1.5,
+                 margin: float = 0.05, blacklist_radius: float = 0.5, pressed_ratio: float = 0.3,
+                 pressed_steps: int = 10, lookahead: float = 0.35) -> None:
+        s = env.scenario
+        self.scenario = s
+        self.agents = list(env.possible_agents)
+        self.team = [a for i, a in enumerate(self.agents) if i not in s.external]
+        self.exploration = s.task == "exploration"
+        grid = env.grid
+        self.shape = grid.shape
+        self.h = float(grid.resolution)
+        self._known_free = None if self.exploration else grid.free.copy()
+        self.planner = TeamPlanner(grid.shape, grid.resolution, grid.origin, task=s.task,
+                                   free=self._known_free, radii=s.radii(), tau=s.tau,
+                                   eps_phi=s.eps_phi, eps_zeta=s.eps_zeta,
+                                   occupied_threshold=s.occupied_threshold)
+        if s.obs_layout != "global":
+            raise ValueError("GeodesicLloydPolicy reads whole-grid maps: use obs_layout='global'")
+        self.max_linear = np.asarray(env.max_linear, float)
+        self.max_angular = np.asarray(env.max_angular, float)
+        self.guard = WallGuard(grid.shape, grid.resolution, env.body_radius)
+        self.body_radius = float(env.body_radius)
+        self.gain, self.u_min = float(gain), float(u_min)
+        self.commit_steps, self.stuck_steps = int(commit_steps), int(stuck_steps)
+        self.stuck_distance, self.claim_radius = float(stuck_distance), float(claim_radius)
+        self.margin, self.blacklist_radius = float(margin), float(blacklist_radius)
+        self.pressed_ratio, self.pressed_steps = float(pressed_ratio), int(pressed_steps)
+        r = max(1, int(round(lookahead / self.h)))
+        di, dj = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="ij")
+        inside = di ** 2 + dj ** 2 <= r * r
+        self._disc = (di[inside], dj[inside])
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the episode's state (call after ``env.reset``)."""
+        self._robots = {a: _Robot() for a in self.agents}
+        self._t = 0
+        self._cspace = None  # (step, blocked mask) of the configuration space, once per step
+        self.last_geometry: TeamGeometry | None = None
+
+    # ------------------------------------------------------------------ the step
+    def __call__(self, observations: dict) -> dict:
+        """Actions for the team's agents present in ``observations`` (external robots excluded)."""
+        if not observations:
+            return {}
+        any_obs = next(iter(observations.values()))
+        maps = any_obs["maps"]
+        positions = np.asarray(any_obs["positions"])
+        if self.exploration:
+            ent, occ = maps[..., 0], maps[..., 1]
+            geo = self.planner(positions, ent, occ)
+        else:
+            occ = maps[..., 1]
+            geo = self.planner(positions)
+        self.last_geometry = geo
+        self._t += 1
+        actions = {}
+        frontier = None
+        for a in self.team:
+            if a not in observations:
+                continue
+            k = self.agents.index(a)
+            pose = np.asarray(observations[a]["pose"], float)
+            p = geo.positions[k]
+            rob = self._robots[a]
+            rob.history.append(p.copy())
+            u = geo.velocity[k]
+            if self.exploration:
+                if frontier is None:
+                    frontier = self._frontier(ent, occ)
+                v_chart = self._explore(a, k, rob, geo, u, p, ent, occ, frontier)
+            else:
+                v_chart = self._cover(k, rob, geo, u, p, occ)
+            wanted = float(np.linalg.norm(v_chart))
+            v_chart = self.guard.apply(v_chart, p, occ)
+            # the law pressing into a wall (density behind it that no robot can reach)
+            pressed = (rob.mode == "lloyd" and wanted > 0.05
+                       and float(np.linalg.norm(v_chart)) < self.pressed_ratio * wanted)
+            rob.pressed = rob.pressed + 1 if pressed else 0
+            v_world = self.planner.to_world(v_chart, vector=True)
+            v, w = unicycle_command(v_world, float(pose[2]), self.max_linear[k], self.max_angular[k])
+            actions[a] = np.array([v / self.max_linear[k], w / self.max_angular[k]], np.float32)
+        return actions
+
+    def _law(self, u: np.ndarray, k: int) -> np.ndarray:
+        v = self.gain * np.asarray(u, float)
+        speed = float(np.linalg.norm(v))
+        cap = self.max_linear[k]
+        return v * (cap / speed) if speed > cap else v
+
+    # ------------------------------------------------------------------ coverage
+    def _cover(self, k, rob: _Robot, geo: TeamGeometry, u, p, occ) -> np.ndarray:
+        """The law; a robot it presses into a wall (its cell reaches round the wall, and
+        the mean first-edge direction points into it) drives along the map to the reachable
+        vertex of its cell nearest the law's goal ``p + u``, then hands back to the law."""
+        if rob.mode == "goto":
+            reached = float(np.linalg.norm(geo.space.coords[rob.target] - p)) < 0.2
+            if reached or self._t >= rob.until or self._stuck(rob):
+                rob.mode = "lloyd"
+                rob.pressed = 0
+                rob.history.clear()
+            else:
+                rob.field_age += 1
+                if rob.field_age > 25:
+                    self._plan(rob, occ, geo)
+                return self._descend(rob, p, k)
+        if rob.pressed >= self.pressed_steps:
+            nav = self._nav_space(occ, geo)
+            ok = (geo.tess.owner == k) & ~nav.blocked
+            if ok.any():
+                d = np.linalg.norm(geo.space.coords - (p + u), axis=1)
+                rob.target = int(np.argmin(np.where(ok, d, np.inf)))
+                self._plan(rob, occ, geo)
+                rob.mode = "goto"
+                rob.until = self._t + self.commit_steps
+                rob.history.clear()
+                return self._descend(rob, p, k)
+        return self._law(u, k)
+
+    # ------------------------------------------------------------------ exploration
+    def _frontier(self, ent: np.ndarray, occ: np.ndarray) -> np.ndarray:
+        """Unexplored cells next to explored free space (4-neighbours), bool grid."""
+        e = ent * LN2
+        known_free = (e < self.scenario.tau) & (occ < 0.5)
+        near = np.zeros_like(known_free)
+        near[1:] |= known_free[:-1]
+        near[:-1] |= known_free[1:]
+        near[:, 1:] |= known_free[:, :-1]
+        near[:, :-1] |= known_free[:, 1:]
+        return (e >= self.scenario.tau) & (occ <= self.scenario.occupied_threshold) & near
+
+    def _stuck(self, rob: _Robot) -> bool:
+        if len(rob.history) < rob.history.maxlen:
+            return False
+        return float(np.linalg.norm(rob.history[-1] - rob.history[0])) < self.stuck_distance
+
+    def _explore(self, a, k, rob: _Robot, geo: TeamGeometry, u, p, ent, occ, frontier) -> np.ndarray:
+        tau = self.scenario.tau
+        stuck = self._stuck(rob)
+        if rob.mode == "lloyd":
+            mine = geo.tess.owner == k
+            unexplored_mass = bool(np.any(geo.entropy[mine] >= tau))
+            vanished = float(np.linalg.norm(u)) < self.u_min and unexplored_mass
+            if vanished or stuck or rob.pressed >= self.pressed_steps:
+                if self._retarget(a, k, rob, geo, p, occ, frontier):
+                    rob.mode = "goto"
+                    rob.until = self._t + self.commit_steps
+                    rob.history.clear()
+            if rob.mode == "lloyd":
+                return self._law(u, k)
+        # goto: follow the target's distance field
+        if stuck:
+            self._blacklist(rob, geo)
+            rob.history.clear()
+            if not self._retarget(a, k, rob, geo, p, occ, frontier):
+                rob.mode = "lloyd"
+                return self._law(u, k)
+        elif geo.entropy[rob.target] < tau:  # seen: next target, or back to the law
+            if self._t >= rob.until or not self._retarget(a, k, rob, geo, p, occ, frontier):
+                rob.mode = "lloyd"
+                return self._law(u, k)
+        elif self._t >= rob.until:
+            rob.mode = "lloyd"
+            return self._law(u, k)
+        rob.field_age += 1
+        if rob.field_age > 25:  # walls seen since: refresh the path
+            self._plan(rob, occ, geo)
+        return self._descend(rob, p, k)
+
+    def _blacklist(self, rob: _Robot, geo: TeamGeometry) -> None:
+        c = geo.space.coords
+        near = np.linalg.norm(c - c[rob.target], axis=1) < self.blacklist_radius
+        rob.blacklist = near if rob.blacklist is None else rob.blacklist | near
+
+    def _retarget(self, a, k, rob: _Robot, geo: TeamGeometry, p, occ, frontier) -> bool:
+        """Pick the nearest reachable frontier cell (own cell first), not blacklisted, away
+        from targets teammates claimed; plan the path.  False when there is none."""
+        nav = self._nav_space(occ, geo)
+        cand = frontier.ravel() & ~nav.blocked
+        if rob.blacklist is not None:
+            cand &= ~rob.blacklist
+        if not cand.any():
+            return False
+        space = geo.space
+        d = geodesic_voronoi(nav, p[None]).distance   # metres along the configuration space
+        score = np.where(cand, d, np.inf)
+        score[geo.tess.owner != k] += 2.0        # prefer its own cell (the tessellation's split)
+        for b, other in self._robots.items():
+            if b != a and other.mode == "goto" and other.target >= 0:
+                near = np.linalg.norm(space.coords - space.coords[other.target], axis=1) < self.claim_radius
+                score[near] += 3.0
+        best = int(np.argmin(score))
+        if not np.isfinite(score[best]):
+            return False
+        rob.target = best
+        self._plan(rob, occ, geo)
+        return True
+
+    def _nav_space(self, occ, geo: TeamGeometry):
+        """The configuration space: walls the team believes in, dilated by the robot's radius
+        (plus ``margin``), with the discs round the robots left open (they stand there).
+        Unit weight: paths in metres."""
+        if self._cspace is None or self._cspace[0] != self._t:
+            wall = occ > self.scenario.occupied_threshold
+            near_wall = ndimage.distance_transform_edt(~wall) * self.h < self.body_radius + self.margin
+            nx, ny = self.shape
+            ci, cj = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+            r = int(np.ceil((self.body_radius + self.margin) / self.h))
+            for p in geo.positions:
+                i, j = int(p[0] // self.h), int(p[1] // self.h)
+                sl = (slice(max(0, i - r), i + r + 1), slice(max(0, j - r), j + r + 1))
+                disc = (ci[sl] - i) ** 2 + (cj[sl] - j) ** 2 <= r * r
+                near_wall[sl] &= ~disc | wall[sl]
+            self._cspace = (self._t, self.planner.space.reweighted(None, near_wall))
+        return self._cspace[1]
+
+    def _plan(self, rob: _Robot, occ, geo: TeamGeometry) -> None:
+        nav = self._nav_space(occ, geo)
+        if nav.blocked[rob.target]:
+            rob.to_target = None
+        else:
+            rob.to_target = geodesic_voronoi(nav, nav.coords[rob.target][None]).distance
+        rob.field_age = 0
+
+    def _descend(self, rob: _Robot, p, k) -> np.ndarray:
+        """Velocity towards a carrot on the path: the cell within ``lookahead`` (a disc round
+        the robot) closest to the target along the map.  One neighbour cell ahead is too
+        short a lever on a 5 cm grid: its direction flips from step to step."""
+        if rob.to_target is None:
+            return np.zeros(2)
+        nx, ny = self.shape
+        ci, cj = int(p[0] // self.h), int(p[1] // self.h)
+        i, j = ci + self._disc[0], cj + self._disc[1]
+        ok = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
+        i, j = i[ok], j[ok]
+        index = self.planner.space._index            # cell -> vertex (-1: none)
+        vv = index[i, j]
+        vals = np.where(vv >= 0, rob.to_target[np.maximum(vv, 0)], np.inf)
+        m = int(np.argmin(vals))
+        if not np.isfinite(vals[m]):
+            return np.zeros(2)
+        ov = index[ci, cj] if (0 <= ci < nx and 0 <= cj < ny) else -1
+        own = rob.to_target[ov] if ov >= 0 else np.inf
+        if vals[m] >= own:  # at the target, or a local minimum: aim at the target itself
+            goal = self.planner.space.coords[rob.target]
+        else:
+            goal = (np.array([i[m], j[m]], float) + 0.5) * self.h
+        step = goal - p
+        n = float(np.linalg.norm(step))
+        if n < 1e-9:
+            return np.zeros(2)
+        return step / n * self.max_linear[k]

@@ -1,0 +1,14 @@
+"""Task logic of the benchmark, free of MuJoCo: the scenario registry and the team's
+per-step geometry (tessellation, coverage functional, reference velocities).
+
+- :mod:`coverage_env.tasks.scenarios` -- :class:`Scenario`, :data:`SCENARIOS`,
+  :func:`get_scenario`: the named, versioned tasks (one table).
+- :mod:`coverage_env.tasks.team` -- :class:`TeamPlanner` / :class:`TeamGeometry`: what the
+  env's reward and the reference policy compute from the same observations.
+"""
+
+from .scenarios import SCENARIOS, Scenario, get_scenario, scenario_names
+from .team import TeamGeometry, TeamPlanner, power_offsets_for
+
+__all__ = ["Scenario", "SCENARIOS", "get_scenario", "scenario_names", "TeamGeometry", "TeamPlanner",
+           "power_offsets_for"]

@@ -1,0 +1,235 @@
+"""The scenario registry: named, versioned tasks of the benchmark, in one table.
+
+A :class:`Scenario` fixes everything an experiment depends on: the map, the team (size,
+sensor radii, who is driven from outside), the task (coverage of a known map, or exploration
+of an unknown one), the episode length, the planning grid and the exploration parameters of
+eq. 10.  ``coverage_env.parallel_env(name, **overrides)`` builds one; an override replaces a
+field (an unknown key is an error listing the valid ones).
+
+======================================  ====  ======  =====  ==========================  ====
+name                                    map   robots  task   sensor radius (m)           T
+======================================  ====  ======  =====  ==========================  ====
+``l_shape_coverage`` (v0)               lshape   3    cover  4.0                         300
+``office_coverage`` (v0)                office   4    cover  4.0                         400
+``office_exploration`` (v0)             office   4    expl.  4.0                         1500
+``office_exploration_heterogeneous``    office   4    expl.  2.5, 4.0, 3.0, 5.0 (power)  1500
+======================================  ====  ======  =====  ==========================  ====
+
+What ``H`` is: on coverage tasks the paper's eq. 1 with ``phi = 1`` on the known map's free
+cells (m^4: squared metres times area); on exploration tasks eq. 1 with ``phi`` and the
+metric ``zeta * I`` of eq. 10 from the team's entropy map (Figs. 8-10).  The heterogeneous
+scenario's robot 0 is driven by the caller (Fig. 10): its action comes from outside and the
+reference policy plans the others around it.
+
+Examples
+--------
+>>> from coverage_env.tasks import get_scenario, scenario_names
+>>> scenario_names()
+['l_shape_coverage', 'office_coverage', 'office_exploration', 'office_exploration_heterogeneous']
+>>> s = get_scenario("office_exploration", n_robots=2)
+>>> s.n_robots, s.task, s.radii()
+(2, 'exploration', (4.0, 4.0))
+>>> get_scenario("office_exploration", n_robot=2)
+Traceback (most recent call last):
+...
+ValueError: unknown scenario option 'n_robot'; valid options: cell_size, collision_penalty, eps_phi, eps_zeta, explore_done, external, lidar_rays, map, max_cycles, n_robots, obs_layout, occupied_threshold, p_hit, p_miss, render_size, rest_steps, rest_tol, sensor_radius, tau, tau_prime, window
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+__all__ = ["Scenario", "SCENARIOS", "get_scenario", "scenario_names"]
+
+_TASKS = ("coverage", "exploration")
+_LAYOUTS = ("global", "egocentric", "flat")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One benchmark task.  Fields after ``version`` may be overridden.
+
+    Parameters
+    ----------
+    name, version, description : str, int, str
+        Identity; ``name_v{version}`` is accepted wherever ``name`` is.
+    task : {"coverage", "exploration"}
+        ``coverage``: the map is known, ``phi = 1``; ``exploration``: the map is unknown,
+        ``phi`` and the metric come from the team's occupancy belief (eq. 10).
+    map : str
+        A built-in map name (``lshape``, ``office``) or a path to a ROS ``map_server`` YAML.
+    n_robots : int
+    sensor_radius : float or tuple of float
+        Lidar range (m) of each robot, its sensor footprint; distinct values make the
+        tessellation a power diagram (offsets ``eps_zeta * (R_max^2 - R_k^2)``, see
+        :mod:`coverage_env.tasks.team`).
+    max_cycles : int
+        Episode length in control steps (0.1 s each); truncation comes exactly there.
+    cell_size : float, optional
+        Planning-grid cell (m); default the map's own resolution (the office: 284 x 333).
+    external : tuple of int
+        Robots whose actions come from outside the team (the reference policy leaves them).
+    tau, tau_prime, eps_phi, eps_zeta, p_hit, p_miss, occupied_threshold : float
+        Eq. 10 and the inverse sensor model (see :mod:`coverage_env.exploration`).
+    obs_layout : {"global", "egocentric", "flat"}
+        Whole-grid maps, a ``window`` x ``window`` crop around each robot, or one flat Box.
+    window : int
+        Egocentric crop side, cells.
+    lidar_rays : int
+        Rays per scan, over 360 degrees.
+    collision_penalty : float
+        Reward per robot in contact with a wall or another robot (default 0: the reward is
+        the coverage term alone, so an episode's rewards sum to ``1 - H_T / H_0``).
+    rest_tol, rest_steps : float, int
+        The team is at rest when every robot's reference velocity (distance to its cell's
+        geodesic centroid, m) stays below ``rest_tol`` for ``rest_steps`` steps.
+    explore_done : float
+        Exploration is done (the episode terminates) when this fraction of the truly free,
+        reachable cells is explored.  Not 1: on the office a strip of 15 cells (0.02 %)
+        beside one wall was crossed by no ray in 900 steps of the reference policy (seed 0).
+    render_size : int
+        Height in pixels of each half of the ``rgb_array`` frame.
+    """
+
+    name: str
+    version: int
+    description: str
+    task: str
+    map: str
+    n_robots: int
+    sensor_radius: float | tuple[float, ...] = 4.0
+    max_cycles: int = 1000
+    cell_size: float | None = None
+    external: tuple[int, ...] = ()
+    tau: float = 0.1
+    tau_prime: float = 0.05
+    eps_phi: float = 1e-3
+    eps_zeta: float = 1e-2
+    p_hit: float = 0.7
+    p_miss: float = 0.4
+    occupied_threshold: float = 0.8
+    obs_layout: str = "global"
+    window: int = 64
+    lidar_rays: int = 180
+    collision_penalty: float = 0.0
+    rest_tol: float = 0.05
+    rest_steps: int = 10
+    explore_done: float = 0.999
+    render_size: int = 360
+    _fixed: tuple = field(default=("name", "version", "description", "task"), repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if self.task not in _TASKS:
+            raise ValueError(f"task must be one of {_TASKS}, got {self.task!r}")
+        if int(self.n_robots) != self.n_robots or self.n_robots < 1:
+            raise ValueError(f"n_robots must be a positive integer, got {self.n_robots!r}")
+        if int(self.max_cycles) != self.max_cycles or self.max_cycles < 1:
+            raise ValueError(f"max_cycles must be a positive integer, got {self.max_cycles!r}")
+        r = self.radii()
+        if len(r) != self.n_robots:
+            raise ValueError(f"sensor_radius has {len(r)} values for {self.n_robots} robots")
+        if any(not (x > 0) for x in r):
+            raise ValueError(f"sensor_radius must be positive, got {r}")
+        if self.cell_size is not None and not (self.cell_size > 0):
+            raise ValueError(f"cell_size must be positive, got {self.cell_size!r}")
+        if any(not (0 <= k < self.n_robots) for k in self.external):
+            raise ValueError(f"external robots {self.external} outside 0..{self.n_robots - 1}")
+        if self.obs_layout not in _LAYOUTS:
+            raise ValueError(f"obs_layout must be one of {_LAYOUTS}, got {self.obs_layout!r}")
+        if not (0 < self.tau_prime < self.tau < 0.6931):
+            raise ValueError(f"need 0 < tau_prime < tau < ln 2, got tau={self.tau}, tau_prime={self.tau_prime}")
+        if not (self.eps_phi > 0 and self.eps_zeta > 0):
+            raise ValueError("eps_phi and eps_zeta must be positive")
+        if not (0 < self.explore_done <= 1):
+            raise ValueError(f"explore_done must be in (0, 1], got {self.explore_done!r}")
+        if self.window < 8 or self.lidar_rays < 4 or self.rest_steps < 1 or self.render_size < 64:
+            raise ValueError("window >= 8, lidar_rays >= 4, rest_steps >= 1, render_size >= 64")
+
+    @property
+    def id(self) -> str:
+        return f"{self.name}_v{self.version}"
+
+    def radii(self) -> tuple[float, ...]:
+        """Sensor radius of each robot."""
+        r = self.sensor_radius
+        if isinstance(r, (int, float)):
+            return (float(r),) * int(self.n_robots)
+        return tuple(float(x) for x in r)
+
+    @classmethod
+    def options(cls) -> list[str]:
+        """The fields an override may set."""
+        fixed = ("name", "version", "description", "task", "_fixed")
+        return sorted(f.name for f in dataclasses.fields(cls) if f.name not in fixed)
+
+    def replace(self, **overrides) -> "Scenario":
+        """A copy with some fields replaced (validated; unknown keys are errors)."""
+        valid = self.options()
+        for k in overrides:
+            if k not in valid:
+                raise ValueError(f"unknown scenario option {k!r}; valid options: {', '.join(valid)}")
+        o = dict(overrides)
+        if "sensor_radius" in o and not isinstance(o["sensor_radius"], (int, float)):
+            o["sensor_radius"] = tuple(float(x) for x in o["sensor_radius"])
+        if "external" in o:
+            o["external"] = tuple(int(x) for x in o["external"])
+        # a per-robot radius tuple follows a change of team size when it was uniform
+        if "n_robots" in o and "sensor_radius" not in o and not isinstance(self.sensor_radius, (int, float)):
+            raise ValueError("this scenario has one sensor radius per robot: pass sensor_radius "
+                             "with n_robots")
+        return dataclasses.replace(self, **o)
+
+
+SCENARIOS: dict[str, Scenario] = {
+    s.name: s
+    for s in (
+        Scenario(
+            name="l_shape_coverage", version=0, task="coverage", map="lshape", n_robots=3,
+            max_cycles=300,
+            description="The paper's Fig. 4 room (10 m x 10 m, L-shaped obstacle), known map, "
+                        "uniform density: geodesic cells that wrap around the obstacle.",
+        ),
+        Scenario(
+            name="office_coverage", version=0, task="coverage", map="office", n_robots=4,
+            max_cycles=400,
+            description="The built-in office (14.2 m x 16.7 m, 284 x 333 cells), known map, "
+                        "uniform density.",
+        ),
+        Scenario(
+            name="office_exploration", version=0, task="exploration", map="office", n_robots=4,
+            max_cycles=1500,
+            description="The office, unknown map: the team's occupancy belief from its lidars "
+                        "sets the density and metric of eq. 10 (the paper's Figs. 8-9).",
+        ),
+        Scenario(
+            name="office_exploration_heterogeneous", version=0, task="exploration", map="office",
+            n_robots=4, sensor_radius=(2.5, 4.0, 3.0, 5.0), external=(0,), max_cycles=1500,
+            description="As office_exploration with four sensor radii (power cells) and robot 0 "
+                        "driven from outside the team (the paper's Fig. 10).",
+        ),
+    )
+}
+
+
+def scenario_names() -> list[str]:
+    """Registered scenario names (without the version suffix)."""
+    return list(SCENARIOS)
+
+
+def get_scenario(name: str | Scenario, **overrides) -> Scenario:
+    """The registered scenario ``name`` (or ``name_v{version}``) with ``overrides`` applied."""
+    if isinstance(name, Scenario):
+        return name.replace(**overrides) if overrides else name
+    key = str(name)
+    base = SCENARIOS.get(key)
+    if base is None:
+        for s in SCENARIOS.values():
+            if key == s.id:
+                base = s
+                break
+    if base is None:
+        raise ValueError(f"unknown scenario {name!r}; registered: {', '.join(scenario_names())} "
+                         f"(or with a version suffix, e.g. office_exploration_v0)")
+    return base.replace(**overrides) if overrides else base
+
