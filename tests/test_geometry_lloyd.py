@@ -16,44 +16,91 @@ from coverage_env.geometry import (
     coverage_functional,
     lloyd,
 )
-from coverage_env.geometry.lloyd import move_robots
+from coverage_env.geometry.lloyd import lloyd_velocity, move_robots
 
 from coverage_env.geometry.topology import euler_characteristic
 
-from geometry_refs import great_circle, pairwise_angles_deg
+from geometry_refs import exact_H_const, great_circle, pairwise_angles_deg
 
 
-def _cell_centroids(space, tess):
+def _euclidean_centroids(space, positions):
+    """Centroids of the straight-line Voronoi cells of ``positions`` (nearest robot by
+    Euclidean distance over the vertices): the exact cells of a convex flat domain, not
+    the package's tessellation."""
+    d2 = ((space.coords[None] - positions[:, None]) ** 2).sum(-1)
+    own = np.argmin(d2, axis=0)
     w = space.volume
-    return np.array(
-        [np.average(space.coords[tess.owner == k], axis=0, weights=w[tess.owner == k]) for k in range(tess.n_robots)]
-    )
+    return np.array([np.average(space.coords[own == k], axis=0, weights=w[own == k])
+                     for k in range(len(positions))])
+
+
+def _pre_polish(res):
+    """Positions where the gradient iteration stopped (before the one-cell local search)."""
+    return res.trajectory[len(res.trajectory) - 1 - res.polish_moves]
+
+
+def _assert_stopped_at_a_critical_point(space, res, cells=1.0, direction=None):
+    """It stopped by itself (tolerance or stall, not the step budget), and where it stopped
+    the mass-normalised step -- the metric distance to the cell's centroid -- is under
+    ``cells`` grid edges: a stall far from the centroids would mean a wrong gradient."""
+    assert res.reason in ("tolerance", "stalled"), res.reason
+    p = _pre_polish(res)
+    t = geodesic_voronoi(space, p, res.tessellation.offsets, direction=direction)
+    u = lloyd_velocity(space, t)
+    step = np.sqrt(np.einsum("ki,kij,kj->k", u, t.site_metric, u)).max()
+    edge = float(np.median(space.costs[:, :4][np.isfinite(space.costs[:, :4])]))
+    assert step < cells * edge, (res.reason, step / edge)
 
 
 @pytest.mark.parametrize("n_robots", [4, 9])
 @pytest.mark.parametrize("direction", ["path_average", "first_edge"])
 def test_unit_square_converges_to_a_centroidal_voronoi_configuration(n_robots, direction):
     n = 100
-    s = GridSpace.plane(np.ones((n, n), bool), cell_size=1 / n)
+    h = 1 / n
+    s = GridSpace.plane(np.ones((n, n), bool), cell_size=h)
     start = np.random.default_rng(n_robots).uniform(0.05, 0.95, (n_robots, 2))
     res = lloyd(s, start, direction=direction)
-    assert res.converged
     assert res.iterations < 200
-    assert np.all(np.diff(res.H) < 0)  # strictly decreasing: no cycling
-    err_cells = np.linalg.norm(_cell_centroids(s, res.tessellation) - res.positions, axis=1) * n
-    assert err_cells.max() < 1.0  # measured <= 0.55 cells
-    # the straight-line centroids agree in a convex domain
+    # why it stopped: for 4 robots every step fell below tol (a tenth of a cell); 9 robots
+    # stall (no halved step lowers H) -- then the mass-normalised step is still short,
+    # under one cell (measured 0.52 / 0.38 cells), not a wrong gradient far from the centroids
+    u = lloyd_velocity(s, geodesic_voronoi(s, _pre_polish(res), direction=direction))
+    step = np.linalg.norm(u, axis=1).max()
+    if n_robots == 4:
+        assert res.reason == "tolerance" and step < 0.1 * h
+    else:
+        assert res.reason == "stalled" and step < 1.0 * h
+    # H as recorded is H re-evaluated at the recorded positions, and it went down each step
+    H = [coverage_functional(s, geodesic_voronoi(s, p, direction=direction)) for p in res.trajectory]
+    np.testing.assert_allclose(H, res.H, rtol=1e-12)
+    assert np.all(np.diff(H) < 0)
+    # the final configuration is the square CVT (2 x 2 or 3 x 3 squares of side a): with
+    # exact distances over the vertices, H = n_robots * a^4 / 6 - h^2 / 6 (the midpoint
+    # rule's deficit, 2 * h^2 / 12 per unit area), plus at most sum_k m_k delta_k^2 <= h^2
+    # for robots within delta_k <= h of their squares' centres (H is quadratic about a CVT)
+    H_opt = n_robots * (1 / np.sqrt(n_robots)) ** 4 / 6 - h**2 / 6
+    H_end = exact_H_const(s.coords, s.volume, res.positions, np.eye(2))
+    assert H_opt - 1e-12 <= H_end <= H_opt + h**2
+    assert H_end < exact_H_const(s.coords, s.volume, start, np.eye(2))
+    # every robot within 1 cell of the centroid of its exact (straight-line) cell
+    err_cells = np.linalg.norm(_euclidean_centroids(s, res.positions) - res.positions, axis=1) / h
+    assert err_cells.max() < 1.0  # measured <= 0.29 cells
+    # the straight-line centroids of the package's step agree in a convex domain
     c = euclidean_lloyd_step(s, res.positions)
-    assert np.linalg.norm(c - res.positions, axis=1).max() * n < 1.5
+    assert np.linalg.norm(c - res.positions, axis=1).max() / h < 1.5
 
 
 def test_lloyd_stops_and_reports_why():
     s = GridSpace.plane(np.ones((40, 40), bool), cell_size=1 / 40)
     res = lloyd(s, [[0.2, 0.2], [0.3, 0.8]], steps=2, polish=False)
     assert not res.converged and res.reason == "max_steps" and res.iterations == 2
-    assert res.trajectory.shape == (len(res.H), 2, 2)
-    done = lloyd(s, res.positions, steps=500)
-    assert done.converged and done.reason in ("tolerance", "stalled")
+    assert res.trajectory.shape == (len(res.H), 2, 2) and len(res.H) == 3  # both steps taken
+    done = lloyd(s, res.positions, steps=500, polish=False)
+    # it stops by itself, well before the step budget, with the mass-normalised step (the
+    # distance to the cell centroid) under a cell: measured "stalled" at 0.14 cells
+    u = lloyd_velocity(s, geodesic_voronoi(s, done.positions))
+    assert done.reason in ("tolerance", "stalled") and done.iterations < 100
+    assert np.linalg.norm(u, axis=1).max() < 1 / 40
     with pytest.raises(ValueError, match="gain"):
         lloyd(s, [[0.2, 0.2]], gain=-1)
 
@@ -103,7 +150,8 @@ def test_sphere_patch_symmetric_split_sits_nearer_the_equator(capsys):
     start = [[0.42, 0.40], [0.42, 0.50]]
     res = lloyd(curved, start)
     res_flat = lloyd(flat, start)
-    assert res.converged and res_flat.converged
+    _assert_stopped_at_a_critical_point(curved, res)
+    _assert_stopped_at_a_critical_point(flat, res_flat)
     t = res.tessellation
     true_area = np.bincount(t.owner, weights=curved.volume, minlength=2)
     chart_area = np.bincount(t.owner, minlength=2) * np.prod(curved.spacing)
@@ -151,7 +199,7 @@ TETRA = np.degrees(np.arccos(-1 / 3))  # 109.47
 def test_whole_sphere_four_robots_form_a_regular_tetrahedron():
     s = GridSpace.sphere((150, 300))  # defaults: 16 neighbours, path-averaged directions
     res = lloyd(s, START4)
-    assert res.converged
+    _assert_stopped_at_a_critical_point(s, res)
     angles = pairwise_angles_deg(res.positions)
     assert np.abs(angles - TETRA).max() < 1.5  # measured 0.6 deg
 
@@ -172,8 +220,10 @@ def test_known_trap_first_edge_bias_squashes_the_tetrahedron():
 def test_torus_with_an_obstacle_has_a_cell_that_is_not_simply_connected():
     """5 robots on a torus with a disc obstacle on the outer equator.  A cell that wraps
     around the tube or surrounds the obstacle has Euler characteristic 0, a disc 1; over
-    four seeded starts at least one converged configuration has such a cell (measured:
-    two of the four)."""
+    four seeded starts at least one converged configuration has a cell that is a band
+    round the tube (measured: seeds 0 and 1): non-empty, holding its robot, with a whole
+    meridian circle (a column of the chart, all x) inside it -- a closed loop round the
+    tube that no disc contains.  The runs are deterministic (a rerun is identical)."""
     shape = (100, 200)
     x = (np.arange(shape[0]) + 0.5) * 2 * np.pi / shape[0]
     y = (np.arange(shape[1]) + 0.5) * 2 * np.pi / shape[1]
@@ -181,17 +231,29 @@ def test_torus_with_an_obstacle_has_a_cell_that_is_not_simply_connected():
     dx = (X + np.pi) % (2 * np.pi) - np.pi
     free = ~(dx**2 + (Y - np.pi) ** 2 < 0.5**2)
     s = GridSpace.torus(2.0, 1.0, shape, free=free)
-    chis = []
+    bands = []
     for seed in range(4):
         start = s.coords[np.random.default_rng(seed).choice(s.n_vertices, 5, replace=False)]
         res = lloyd(s, start, polish=False)
-        assert res.converged
-        assert s.is_free(res.positions).all()
+        _assert_stopped_at_a_critical_point(s, res)
         grid = s.to_grid(res.tessellation.owner, fill=-1)
-        chis.append([euler_characteristic(grid == k, periodic=(True, True)) for k in range(5)])
-    chis = np.array(chis)
-    assert np.all(chis <= 1)
-    assert (chis != 1).any()
+        for k in range(5):
+            cell = grid == k
+            assert cell.sum() > 0.05 * s.n_vertices  # a real cell (measured >= 2350 of 39,000)
+            assert res.tessellation.owner[s.nearest_vertex(res.positions[k])] == k
+            chi = euler_characteristic(cell, periodic=(True, True))
+            assert chi in (0, 1), (seed, k, chi)
+            wraps_tube = bool(cell.all(axis=0).any())
+            if chi == 0:
+                assert wraps_tube, (seed, k)  # here chi = 0 means: a band round the tube
+                bands.append((seed, k))
+            else:
+                assert not wraps_tube
+        if seed == 0:
+            again = lloyd(s, start, polish=False)
+            np.testing.assert_array_equal(again.positions, res.positions)
+            np.testing.assert_array_equal(again.tessellation.owner, res.tessellation.owner)
+    assert bands, "no seed gave a band round the tube"
 
 
 # ------------------------------------------------------------------ L-shaped obstacle (Fig. 4)
@@ -208,8 +270,13 @@ def test_lshape_geodesic_lloyd_converges_where_the_euclidean_one_fails(lshape):
     start = np.array([[1.0, 9.0], [2.0, 8.5], [1.5, 8.0]])
     geo = lloyd(s, start)
     euc = euclidean_lloyd(s, start)
-    assert geo.converged
-    assert s.is_free(geo.trajectory.reshape(-1, 2)).all()  # every robot in free space, always
+    _assert_stopped_at_a_critical_point(s, geo)
+    # every robot in free space all the way: the straight chart segment of each accepted
+    # step (steps reach 6 m here) sampled at half a cell, not only the accepted end points
+    T = geo.trajectory
+    n_sub = int(np.ceil(np.linalg.norm(np.diff(T, axis=0), axis=2).max() / (0.5 * s.spacing[0]))) + 1
+    t = np.linspace(0.0, 1.0, n_sub)[:, None, None, None]
+    assert s.is_free((T[:-1] + t * (T[1:] - T[:-1])).reshape(-1, 2)).all()
     # the straight-line centroid fell inside the obstacle, and a robot ended against it
     assert (~euc.centroid_free).any()
     assert euc.blocked[-1].any()
