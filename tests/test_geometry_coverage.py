@@ -19,11 +19,25 @@ from geometry_refs import exact_H_const, exact_H_sphere
 
 
 def test_H_of_one_robot_in_the_unit_square():
-    """int_[0,1]^2 |q - c|^2 dq = 1/6; the graph overestimates d by the stencil error."""
-    for connectivity, rel in ((8, 0.11), (16, 0.03)):  # measured +10.4 % and +2.6 % (d^2)
-        s = GridSpace.plane(np.ones((200, 200), bool), 1 / 200, connectivity=connectivity)
+    """int_[0,1]^2 |q - c|^2 dq = 1/6; the graph overestimates d by the stencil error.
+
+    Bounds derived from the distance bound |q - c| <= d <= (1 + b) |q - c| + 1.5 h (see
+    test_plane_distance_error_is_the_stencil_bound): summed over the vertices with the
+    midpoint rule (whose sum of |q - c|^2 is 1/6 - h^2/6),
+    1/6 - h^2/6 <= H <= sum ((1 + b) r + 1.5 h)^2 dA, computed below; measured +10.4 % (8)
+    and +2.6 % (16), the upper bounds are +17.5 % and +6.6 %.  The ratio to the stencil's
+    worst case also pins the error from below: H exceeds the exact value by more than
+    a third of b (the mean of the stencil's excess over directions is about half of b).
+    """
+    for connectivity, b in ((8, 0.0824), (16, 0.0275)):
+        n = 200
+        h = 1 / n
+        s = GridSpace.plane(np.ones((n, n), bool), h, connectivity=connectivity)
         H = coverage_functional(s, geodesic_voronoi(s, [[0.5, 0.5]]))
-        assert 1 / 6 <= H <= (1 + rel) / 6
+        r = np.linalg.norm(s.coords - 0.5, axis=1)
+        upper = float(np.sum(((1 + b) * r + 1.5 * h) ** 2 * s.volume))
+        assert 1 / 6 - h**2 / 6 - 1e-12 <= H <= upper
+        assert H > (1 + b / 3) / 6
 
 
 def test_H_includes_power_offsets_and_density():
@@ -116,9 +130,14 @@ def test_gradient_of_one_robot_matches_the_exact_derivative(name, tol):
         assert g[0] @ f > 0  # the sign: a wrong sign gives an error of 2
 
 
-# measured worst errors (FD of H over +-3 cells): plane16 2.4 %, aniso16 9.7 %
-@pytest.mark.parametrize("name, tol", [("plane16", 0.05), ("aniso16", 0.12)])
-def test_gradient_matches_finite_difference_of_H(name, tol):
+# Each robot's own error |g_k - f_k| against a central difference f_k of H over +-3 cells,
+# measured over the three trials: plane16 at most 4.7 % of |f_k| where |f_k| > 0.03, and
+# 0.0009 absolute for a robot near its centroid (|f_k| = 0.009: 10 %); aniso16 up to 25 %
+# (a robot with |f_k| = 0.44; the others under 6 %), the first-edge bias of a stretched
+# stencil (about 9.7 % of the largest robot's gradient, what this test used to bound).
+# Bound: rel * |f_k| + floor, with floor an absolute allowance for near-zero gradients.
+@pytest.mark.parametrize("name, rel, floor", [("plane16", 0.06, 0.0015), ("aniso16", 0.30, 0.003)])
+def test_gradient_matches_finite_difference_of_H(name, rel, floor):
     """Three robots, with and without power offsets: eq. 6 has no boundary terms."""
     make, _ = SPACES[name]
     s = make()
@@ -134,7 +153,9 @@ def test_gradient_matches_finite_difference_of_H(name, tol):
             return coverage_functional(s, geodesic_voronoi(s, p, offsets), phi)
 
         f = _central_difference(H, sites, 3 * s.spacing)
-        assert _relative_error(g, f) < tol, trial
+        err = np.linalg.norm(g - f, axis=1)
+        assert np.all(err <= rel * np.linalg.norm(f, axis=1) + floor), (trial, err, f)
+        assert np.all(np.sum(g * f, axis=1) > 0), trial  # each robot's sign
 
 
 def test_gradient_direction_on_the_sphere_patch_with_several_robots():
