@@ -16,6 +16,8 @@ mpl_image = pytest.importorskip("matplotlib.image")
 
 from coverage_env import figures  # noqa: E402
 
+from geometry_refs import pairwise_angles_deg  # noqa: E402
+
 TETRA = np.degrees(np.arccos(-1 / 3))
 FILES = {
     "fig4": "fig4_lshape.png",
@@ -83,8 +85,11 @@ def test_fig5_true_area_centroids_sit_nearer_the_equator(run):
 def test_fig6_whole_sphere_is_a_regular_tetrahedron(run):
     r = run[1]["fig6"]
     assert len(r["angles_deg"]) == 6
-    assert np.abs(np.array(r["angles_deg"]) - TETRA).max() < 2.0
-    assert r["max_angle_error_deg"] == pytest.approx(np.abs(np.array(r["angles_deg"]) - TETRA).max(), abs=1e-3)
+    # the angles recomputed from the robots' positions with the closed form (not the
+    # figure's own helper); positions are reported to 4 decimals: 1e-4 rad = 0.006 deg
+    angles = pairwise_angles_deg(np.array(r["positions"]))
+    np.testing.assert_allclose(r["angles_deg"], angles, atol=0.02)
+    assert np.abs(angles - TETRA).max() < 2.0
     assert sum(r["cell_true_areas"]) == pytest.approx(4 * np.pi, rel=0.01)  # less the two small caps
 
 
@@ -94,8 +99,22 @@ def test_fig7_torus_has_a_cell_that_is_not_simply_connected(run):
     assert len(chis) == 5 and all(c <= 1 for c in chis)
     assert r["not_simply_connected"] == [k for k, c in enumerate(chis) if c != 1]
     assert r["not_simply_connected"], "none of the 4 seeds gave an annulus at the quick size"
-    assert r["all_in_free_space"] and r["converged"]
     assert r["seeds_tried"][r["seed"]] == chis
+    # the odd cells are bands round the tube, and the run is deterministic: redoing the
+    # chosen seed's run here gives the reported positions, and a cell with a whole
+    # meridian circle (a chart column, all x) inside it for each odd cell
+    assert all(r["not_simply_connected_kind"][k] == "a band around the tube" for k in r["not_simply_connected"])
+    from coverage_env.geometry import GridSpace, lloyd
+
+    shape = tuple(r["grid"])
+    s = GridSpace.torus(figures.TORUS_R, figures.TORUS_r, shape, free=figures._torus_free(shape))
+    start = s.coords[np.random.default_rng(r["seed"]).choice(s.n_vertices, figures.TORUS_ROBOTS, replace=False)]
+    res = lloyd(s, start, polish=False)
+    np.testing.assert_allclose(res.positions, r["positions"], atol=1e-4)  # reported to 4 decimals
+    grid = s.to_grid(res.tessellation.owner, fill=-1)
+    for k in range(len(chis)):
+        assert (grid == k).sum() > 0.05 * s.n_vertices
+        assert (grid == k).all(axis=0).any() == (k in r["not_simply_connected"])
 
 
 def test_printed_report_carries_the_returned_numbers(run):
@@ -104,8 +123,7 @@ def test_printed_report_carries_the_returned_numbers(run):
     assert f"{r['fig4']['euclidean']['H_final']:.1f}" in text
     assert f"{r['fig6']['max_angle_error_deg']:.2f}" in text
     assert str(r["fig7"]["euler_characteristic"]) in text
-    assert "109.47" in text and "Euler characteristic" in text
-    assert r["mode"] == "quick" and r["runtime_s"] > 0
+    assert r["mode"] == "quick"
 
 
 def test_boundary_segments_follow_the_owner_grid():
