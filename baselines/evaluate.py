@@ -1,0 +1,523 @@
+"""Compare policies over scenarios and seeds: one JSON per episode, a CSV, a Markdown summary,
+plots, and optionally videos.
+
+Usage::
+
+    python -m baselines.evaluate --scenarios office_exploration --policies geodesic_lloyd,frontier \\
+        --seeds 0-4 --out results/ [--max-cycles N] [--workers N] [--ray [--ray-address ADDR]] [--video]
+
+(``coverage-evaluate`` is the same command.)  Scenarios x policies x seeds are run with a
+progress bar; each finished episode is written at once to ``OUT/episodes/<scenario>__<policy>__
+seed<k>.json``, and a sweep run again skips episodes whose JSON exists with the same settings
+(resume).  Then ``OUT/summary.csv`` (one row per episode), ``OUT/summary.md`` (mean, standard
+deviation and range over seeds) and ``OUT/<scenario>.png`` (H / H_0 and explored fraction over
+time, one line per policy -- the mean over seeds -- with a band from the lowest to the highest
+seed) are written from all the sweep's episode files.
+
+Episodes
+    ``env = coverage_env.parallel_env(scenario, max_cycles=...)``, ``env.reset(seed=seed)``, the
+    policy built for that env and reset (``reset(seed)`` where the policy takes one); robots the
+    scenario marks ``external`` are driven by :class:`coverage_env.policies.RoomKeeper` for every
+    policy.  The episode runs until the env ends it (termination: exploration done / team at
+    rest; truncation at ``max_cycles``).
+
+Metrics (CSV columns)
+    ``steps`` (control steps run), ``final_H``, ``H0``, ``H_over_H0``, ``explored_fraction``
+    (final), ``steps_to_90`` / ``_95`` / ``_99`` (first step with that explored fraction; empty
+    if never reached; 0 on coverage tasks, whose map is known), ``path_length`` (m, summed over
+    the team's robots, from the observed positions), ``collisions`` (robot-steps in contact,
+    summed over the team), ``ms_per_step`` (wall time of policy + env step per control step;
+    the only field that differs between runs), ``terminated``, ``sim_failure``.  Curves that
+    end early (an exploration episode that terminated) are held at their last value in the
+    plots.
+
+Parallel runs
+    ``--workers N`` runs episodes in N local processes (``spawn``), ``--ray`` on a Ray cluster
+    (``ray.init(address=--ray-address)``; a local one by default; ``pip install -e ".[ray]"``).
+    Episodes are independent and deterministic for a seed, so the results equal the serial
+    run's (``ms_per_step`` aside); ``tests/test_evaluate.py`` checks it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import inspect
+import json
+import math
+import os
+import re
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["run_episode", "parse_seeds", "main", "summarise", "CSV_COLUMNS", "THRESHOLDS"]
+
+THRESHOLDS = (0.90, 0.95, 0.99)
+CSV_COLUMNS = ["scenario", "policy", "seed", "steps", "final_H", "H0", "H_over_H0", "explored_fraction",
+               "steps_to_90", "steps_to_95", "steps_to_99", "path_length", "collisions", "ms_per_step",
+               "terminated", "sim_failure", "max_cycles"]
+#: fields that depend on the machine, not on the episode (left out of comparisons)
+TIMING_FIELDS = ("ms_per_step", "wall_s")
+FORMAT_VERSION = 1
+
+
+# ---------------------------------------------------------------------- one episode
+def _reset_policy(policy, seed: int) -> None:
+    try:
+        params = inspect.signature(policy.reset).parameters
+    except (TypeError, ValueError):
+        params = {}
+    if "seed" in params:
+        policy.reset(seed=seed)
+    else:
+        policy.reset()
+
+
+def run_episode(scenario: str, policy: str, seed: int, max_cycles: int | None = None,
+                video: str | os.PathLike | None = None, render_size: int = 160,
+                policy_kwargs: dict | None = None, overrides: dict | None = None) -> dict:
+    """Run one episode; return its record (``config``, ``metrics``, ``traces``).
+
+    ``video``: a path for an MP4 of the episode (``render_mode="rgb_array"`` frames of
+    ``render_size`` pixels per half; slow where rendering is on the CPU).
+    ``overrides``: further scenario fields (for experiments and tests).
+    """
+    import coverage_env
+    from coverage_env.policies import RoomKeeper
+
+    from . import make_policy
+
+    kw = dict(overrides or {})
+    if max_cycles is not None:
+        kw["max_cycles"] = int(max_cycles)
+    if video is not None:
+        kw["render_size"] = int(render_size)
+    env = coverage_env.parallel_env(scenario, render_mode="rgb_array" if video is not None else None, **kw)
+    writer = None
+    try:
+        obs, infos = env.reset(seed=int(seed))
+        pol = make_policy(policy, env, **(policy_kwargs or {}))
+        _reset_policy(pol, int(seed))
+        keepers = []
+        for k in env.scenario.external:
+            keeper = RoomKeeper(env, robot=k)
+            keeper.reset(obs)
+            keepers.append(keeper)
+        team = [i for i in range(env.n) if i not in env.scenario.external]
+        a0 = env.possible_agents[0]
+        H = [float(infos[a0]["H"])]
+        explored = [float(infos[a0]["explored_fraction"])]
+        H0 = H[0]
+        prev = np.asarray(obs[a0]["positions"], float)
+        path = 0.0
+        if video is not None:
+            from coverage_env.render import VideoWriter
+
+            Path(video).parent.mkdir(parents=True, exist_ok=True)
+            writer = VideoWriter(video, fps=env.metadata["render_fps"])
+            writer.append(env.render())
+        busy = 0.0
+        steps = 0
+        terminated = False
+        while env.agents:
+            t0 = time.perf_counter()
+            act = dict(pol(obs))
+            for keeper in keepers:
+                act.update(keeper(obs))
+            for a in env.agents:
+                if a not in act:
+                    act[a] = np.zeros(2, np.float32)
+            obs, rewards, terms, truncs, infos = env.step(act)
+            busy += time.perf_counter() - t0
+            steps += 1
+            terminated = any(terms.values())
+            H.append(float(infos[a0]["H"]))
+            explored.append(float(infos[a0]["explored_fraction"]))
+            pos = np.asarray(obs[a0]["positions"], float)
+            path += float(np.linalg.norm(pos[team] - prev[team], axis=1).sum())
+            prev = pos
+            if writer is not None:
+                writer.append(env.render())
+        last = infos[a0]
+        ex = np.asarray(explored)
+        reach = {}
+        for th in THRESHOLDS:
+            hit = np.flatnonzero(ex >= th)
+            reach[f"steps_to_{round(th * 100)}"] = int(hit[0]) if hit.size else None
+        metrics = {
+            "scenario": scenario, "policy": policy, "seed": int(seed), "steps": steps,
+            "final_H": H[-1], "H0": H0, "H_over_H0": H[-1] / H0 if H0 > 0 else math.nan,
+            "explored_fraction": explored[-1], **reach, "path_length": path,
+            "collisions": float(sum(infos[env.possible_agents[i]]["collisions_total"] for i in team)),
+            "ms_per_step": 1000.0 * busy / max(steps, 1), "terminated": bool(terminated),
+            "sim_failure": bool(last["sim_failure"]), "max_cycles": int(env.scenario.max_cycles),
+        }
+        record = {
+            "format": FORMAT_VERSION,
+            "config": _config(scenario, policy, seed, env.scenario.max_cycles),
+            "metrics": metrics,
+            "traces": {"H": H, "explored_fraction": explored},
+        }
+        if writer is not None:
+            writer.close()
+            record["video"] = str(writer.path)
+            writer = None
+        return record
+    finally:
+        if writer is not None:
+            writer.close()
+        env.close()
+
+
+def _config(scenario, policy, seed, max_cycles) -> dict:
+    return {"scenario": scenario, "policy": policy, "seed": int(seed), "max_cycles": int(max_cycles)}
+
+
+def _run_job(job: dict) -> dict:
+    """Worker entry point (module level: picklable for spawn and Ray)."""
+    return run_episode(job["scenario"], job["policy"], job["seed"], job["max_cycles"], job.get("video"))
+
+
+# ---------------------------------------------------------------------- arguments
+def parse_seeds(text: str) -> list[int]:
+    """``"0-4"``, ``"3"``, ``"0,2,5"``, ``"0-2,7"`` -> sorted unique seeds (ValueError otherwise).
+
+    >>> parse_seeds("0-2,7")
+    [0, 1, 2, 7]
+    >>> parse_seeds("4-1")
+    Traceback (most recent call last):
+    ...
+    ValueError: malformed seed range '4-1': the end is below the start
+    """
+    out: set[int] = set()
+    parts = [p.strip() for p in str(text).split(",")]
+    if not text or not all(parts):
+        raise ValueError(f"malformed seeds {text!r}: use e.g. 0-4, 3 or 0,2,5")
+    for part in parts:
+        m = re.fullmatch(r"(\d+)(?:-(\d+))?", part)
+        if not m:
+            raise ValueError(f"malformed seed range {part!r}: use e.g. 0-4, 3 or 0,2,5 "
+                             f"(non-negative integers)")
+        a = int(m.group(1))
+        b = int(m.group(2)) if m.group(2) is not None else a
+        if b < a:
+            raise ValueError(f"malformed seed range {part!r}: the end is below the start")
+        out.update(range(a, b + 1))
+    return sorted(out)
+
+
+def _names(text: str, known: list[str], what: str) -> list[str]:
+    names = [t.strip() for t in str(text).split(",") if t.strip()]
+    if not names:
+        raise ValueError(f"no {what} given; known: {', '.join(known)}")
+    bad = [n for n in names if n not in known]
+    if bad:
+        raise ValueError(f"unknown {what} {', '.join(map(repr, bad))}; known: {', '.join(known)}")
+    return list(dict.fromkeys(names))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python -m baselines.evaluate",
+        description="Run scenarios x policies x seeds; write per-episode JSON, summary.csv, "
+                    "summary.md and plots to --out (finished episodes are not run again).")
+    p.add_argument("--scenarios", required=True, help="comma-separated scenario names")
+    p.add_argument("--policies", required=True,
+                   help="comma-separated policy names (geodesic_lloyd, euclidean_lloyd, "
+                        "discrete_search, frontier, random)")
+    p.add_argument("--seeds", default="0-4", help="seeds: 0-4, 3, 0,2,5 (default 0-4)")
+    p.add_argument("--out", required=True, help="output folder (created)")
+    p.add_argument("--max-cycles", type=int, default=None, help="episode length override")
+    p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
+    p.add_argument("--ray", action="store_true", help="run the episodes on a Ray cluster")
+    p.add_argument("--ray-address", default=None,
+                   help="Ray cluster address for --ray (default: start a local one)")
+    p.add_argument("--video", action="store_true", help="write an MP4 per episode (slow)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return p
+
+
+def _validate(args, parser) -> tuple[list[str], list[str], list[int], Path]:
+    from coverage_env.tasks import scenario_names
+
+    from . import policy_names
+
+    try:
+        scenarios = _names(args.scenarios, scenario_names(), "scenario")
+        policies = _names(args.policies, policy_names(), "policy")
+        seeds = parse_seeds(args.seeds)
+    except ValueError as e:
+        parser.error(str(e))
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        parser.error(f"--out {str(out)!r} exists and is not a folder")
+    if args.max_cycles is not None and args.max_cycles < 1:
+        parser.error(f"--max-cycles must be a positive integer, got {args.max_cycles}")
+    if args.workers < 1:
+        parser.error(f"--workers must be at least 1, got {args.workers}")
+    if args.ray_address and not args.ray:
+        parser.error("--ray-address needs --ray")
+    if args.ray:
+        try:
+            import ray  # noqa: F401
+        except ImportError:
+            parser.error('--ray needs Ray: pip install -e ".[ray]" (or pip install "ray>=2.9")')
+    return scenarios, policies, seeds, out
+
+
+# ---------------------------------------------------------------------- the sweep
+def episode_path(out: Path, scenario: str, policy: str, seed: int) -> Path:
+    return Path(out) / "episodes" / f"{scenario}__{policy}__seed{seed}.json"
+
+
+def _load_done(path: Path, config: dict) -> dict | None:
+    """The stored record if it is a finished episode with the same settings."""
+    try:
+        rec = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if rec.get("format") != FORMAT_VERSION or rec.get("config") != config:
+        return None
+    return rec
+
+
+def _write_json(path: Path, record: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(record, indent=1, allow_nan=True))
+    os.replace(tmp, path)  # atomic: an interrupted write leaves no half file
+
+
+def _effective_max_cycles(scenario: str, max_cycles: int | None) -> int:
+    from coverage_env.tasks import get_scenario
+
+    return int(max_cycles) if max_cycles is not None else int(get_scenario(scenario).max_cycles)
+
+
+def run_sweep(scenarios, policies, seeds, out, *, max_cycles=None, workers=1, use_ray=False,
+              ray_address=None, video=False, progress=True) -> list[dict]:
+    """Run the missing episodes of the sweep; return all its records (in sweep order)."""
+    from tqdm import tqdm
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    jobs, records = [], {}
+    for sc in scenarios:
+        mc = _effective_max_cycles(sc, max_cycles)
+        for po in policies:
+            for seed in seeds:
+                cfg = _config(sc, po, seed, mc)
+                path = episode_path(out, sc, po, seed)
+                rec = _load_done(path, cfg) if path.exists() else None
+                if rec is not None:
+                    records[(sc, po, seed)] = rec
+                    continue
+                job = {"scenario": sc, "policy": po, "seed": seed, "max_cycles": mc}
+                if video:
+                    job["video"] = str(out / "videos" / f"{sc}__{po}__seed{seed}.mp4")
+                jobs.append(job)
+    bar = tqdm(total=len(jobs), desc="episodes", unit="ep", disable=not progress or not jobs,
+               dynamic_ncols=True, file=sys.stderr)
+
+    def finish(job, rec):
+        _write_json(episode_path(out, job["scenario"], job["policy"], job["seed"]), rec)
+        records[(job["scenario"], job["policy"], job["seed"])] = rec
+        m = rec["metrics"]
+        bar.set_postfix_str(f"{job['policy']} {job['scenario']} s{job['seed']}: "
+                            f"H/H0 {m['H_over_H0']:.3f} expl {m['explored_fraction']:.3f}")
+        bar.update(1)
+
+    try:
+        if not jobs:
+            pass
+        elif use_ray:
+            _run_ray(jobs, finish, ray_address, workers)
+        elif workers > 1:
+            import concurrent.futures as cf
+            import multiprocessing as mp
+
+            with cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as ex:
+                futs = {ex.submit(_run_job, j): j for j in jobs}
+                for f in cf.as_completed(futs):
+                    finish(futs[f], f.result())
+        else:
+            for j in jobs:
+                finish(j, _run_job(j))
+    finally:
+        bar.close()
+    return [records[(sc, po, sd)] for sc in scenarios for po in policies for sd in seeds
+            if (sc, po, sd) in records]
+
+
+def _run_ray(jobs, finish, address, workers) -> None:
+    import ray
+
+    root = str(Path(__file__).resolve().parent.parent)
+    started = False
+    if not ray.is_initialized():
+        kw = {"runtime_env": {"env_vars": {"PYTHONPATH": os.pathsep.join(
+            [root] + ([os.environ["PYTHONPATH"]] if os.environ.get("PYTHONPATH") else []))}},
+              "include_dashboard": False, "log_to_driver": False}
+        if address is None:
+            kw["num_cpus"] = max(1, int(workers))
+        ray.init(address=address, **kw)
+        started = True
+    try:
+        remote = ray.remote(num_cpus=1)(_run_job)
+        pending = {remote.remote(j): j for j in jobs}
+        while pending:
+            done, _ = ray.wait(list(pending), num_returns=1)
+            for ref in done:
+                finish(pending.pop(ref), ray.get(ref))
+    finally:
+        if started:
+            ray.shutdown()
+
+
+# ---------------------------------------------------------------------- reports
+def _fmt(v) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return str(int(v))
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)
+
+
+def write_csv(records, path: Path) -> None:
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(CSV_COLUMNS)
+        for rec in records:
+            m = rec["metrics"]
+            w.writerow([_fmt(m.get(c)) for c in CSV_COLUMNS])
+
+
+def _stats(values) -> dict:
+    v = np.asarray([x for x in values if x is not None and np.isfinite(x)], float)
+    if v.size == 0:
+        return {"n": 0}
+    return {"n": int(v.size), "mean": float(v.mean()), "std": float(v.std(ddof=1)) if v.size > 1 else 0.0,
+            "min": float(v.min()), "max": float(v.max())}
+
+
+def summarise(records) -> dict:
+    """``{scenario: {policy: {metric: stats}}}`` over seeds (mean, sample std, min, max, n)."""
+    out: dict = {}
+    for rec in records:
+        m = rec["metrics"]
+        out.setdefault(m["scenario"], {}).setdefault(m["policy"], []).append(m)
+    keys = ["steps", "H_over_H0", "final_H", "explored_fraction", "steps_to_90", "steps_to_95",
+            "steps_to_99", "path_length", "collisions", "ms_per_step"]
+    res: dict = {}
+    for sc, pols in out.items():
+        res[sc] = {}
+        for po, ms in pols.items():
+            res[sc][po] = {"seeds": [m["seed"] for m in ms]}
+            for k in keys:
+                res[sc][po][k] = _stats([m.get(k) for m in ms])
+    return res
+
+
+def _ms(st: dict, digits: int = 3, total: int | None = None) -> str:
+    if st.get("n", 0) == 0:
+        return "never" if total else "-"
+    s = f"{st['mean']:.{digits}f} ± {st['std']:.{digits}f} [{st['min']:.{digits}f}, {st['max']:.{digits}f}]"
+    if total is not None and st["n"] < total:
+        s += f" ({st['n']}/{total} seeds)"
+    return s
+
+
+def write_markdown(records, path: Path, command: str | None = None) -> None:
+    summ = summarise(records)
+    lines = ["# Evaluation summary", ""]
+    if command:
+        lines += ["Command:", "", "```bash", command, "```", ""]
+    lines += ["Mean ± sample standard deviation [min, max] over seeds; steps are 0.1 s control "
+              "steps; `steps_to_X`: first step with X explored (over the seeds that reached it).", ""]
+    for sc, pols in summ.items():
+        lines += [f"## {sc}", "",
+                  "| policy | seeds | steps to 90 % | steps to 95 % | steps to 99 % | final H / H0 | "
+                  "explored | path (m) | collisions | ms / step |",
+                  "|---|---|---|---|---|---|---|---|---|---|"]
+        for po, st in pols.items():
+            n = len(st["seeds"])
+            lines.append(
+                f"| {po} | {n} | {_ms(st['steps_to_90'], 0, n)} | {_ms(st['steps_to_95'], 0, n)} | "
+                f"{_ms(st['steps_to_99'], 0, n)} | {_ms(st['H_over_H0'], 3)} | "
+                f"{_ms(st['explored_fraction'], 3)} | {_ms(st['path_length'], 0)} | "
+                f"{_ms(st['collisions'], 0)} | {_ms(st['ms_per_step'], 1)} |")
+        lines.append("")
+    path.write_text("\n".join(lines))
+
+
+def _padded(traces, length: int) -> np.ndarray:
+    out = np.empty((len(traces), length))
+    for i, t in enumerate(traces):
+        t = np.asarray(t, float)
+        out[i, : len(t)] = t
+        out[i, len(t):] = t[-1]
+    return out
+
+
+def write_plots(records, out: Path) -> list[Path]:
+    """One PNG per scenario: H / H0 and explored fraction against time (s), mean line and
+    min-max band over seeds per policy."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    by: dict = {}
+    for rec in records:
+        m = rec["metrics"]
+        by.setdefault(m["scenario"], {}).setdefault(m["policy"], []).append(rec)
+    paths = []
+    for sc, pols in by.items():
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+        for k, (po, recs) in enumerate(pols.items()):
+            color = f"C{k}"
+            length = max(len(r["traces"]["H"]) for r in recs)
+            t = np.arange(length) * 0.1
+            H = _padded([np.asarray(r["traces"]["H"]) / r["metrics"]["H0"] for r in recs], length)
+            E = _padded([r["traces"]["explored_fraction"] for r in recs], length)
+            for ax, Y in zip(axes, (H, E)):
+                ax.plot(t, Y.mean(axis=0), color=color, label=f"{po} ({len(recs)} seeds)", lw=1.5)
+                ax.fill_between(t, Y.min(axis=0), Y.max(axis=0), color=color, alpha=0.2, lw=0)
+        axes[0].set_ylabel("H / H0")
+        axes[1].set_ylabel("explored fraction")
+        for ax in axes:
+            ax.set_xlabel("time (s)")
+            ax.grid(alpha=0.3)
+        axes[0].legend(fontsize=8)
+        fig.suptitle(f"{sc}: mean over seeds, band = min-max")
+        fig.tight_layout()
+        p = Path(out) / f"{sc}.png"
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        paths.append(p)
+    return paths
+
+
+# ---------------------------------------------------------------------- entry point
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    scenarios, policies, seeds, out = _validate(args, parser)
+    records = run_sweep(scenarios, policies, seeds, out, max_cycles=args.max_cycles,
+                        workers=args.workers, use_ray=args.ray, ray_address=args.ray_address,
+                        video=args.video, progress=not args.no_progress)
+    write_csv(records, out / "summary.csv")
+    cmd = "python -m baselines.evaluate " + " ".join(sys.argv[1:] if argv is None else list(argv))
+    write_markdown(records, out / "summary.md", command=cmd)
+    write_plots(records, out)
+    print(f"{len(records)} episodes -> {out / 'summary.csv'}, {out / 'summary.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
