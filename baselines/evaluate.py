@@ -78,12 +78,16 @@ def _reset_policy(policy, seed: int) -> None:
 
 def run_episode(scenario: str, policy: str, seed: int, max_cycles: int | None = None,
                 video: str | os.PathLike | None = None, render_size: int = 160,
-                policy_kwargs: dict | None = None, overrides: dict | None = None) -> dict:
+                policy_kwargs: dict | None = None, overrides: dict | None = None,
+                pose_noise: float = 0.0, noise_seed: int = 0) -> dict:
     """Run one episode; return its record (``config``, ``metrics``, ``traces``).
 
     ``video``: a path for an MP4 of the episode (``render_mode="rgb_array"`` frames of
     ``render_size`` pixels per half; slow where rendering is on the CPU).
     ``overrides``: further scenario fields (for experiments and tests).
+    ``pose_noise``: standard deviation (m, rad) of a perturbation of the seed's start poses
+    (generator ``noise_seed``), to measure how much tiny differences -- what another machine's
+    floating point makes -- grow over an episode (the regression tolerances).
     """
     import coverage_env
     from coverage_env.policies import RoomKeeper
@@ -99,6 +103,9 @@ def run_episode(scenario: str, policy: str, seed: int, max_cycles: int | None = 
     writer = None
     try:
         obs, infos = env.reset(seed=int(seed))
+        if pose_noise > 0:
+            poses = env.sim.poses() + np.random.default_rng(noise_seed).normal(0.0, pose_noise, (env.n, 3))
+            obs, infos = env.reset(seed=int(seed), options={"poses": poses})
         pol = make_policy(policy, env, **(policy_kwargs or {}))
         _reset_policy(pol, int(seed))
         keepers = []
@@ -142,11 +149,7 @@ def run_episode(scenario: str, policy: str, seed: int, max_cycles: int | None = 
             if writer is not None:
                 writer.append(env.render())
         last = infos[a0]
-        ex = np.asarray(explored)
-        reach = {}
-        for th in THRESHOLDS:
-            hit = np.flatnonzero(ex >= th)
-            reach[f"steps_to_{round(th * 100)}"] = int(hit[0]) if hit.size else None
+        reach = first_reached(explored)
         metrics = {
             "scenario": scenario, "policy": policy, "seed": int(seed), "steps": steps,
             "final_H": H[-1], "H0": H0, "H_over_H0": H[-1] / H0 if H0 > 0 else math.nan,
@@ -170,6 +173,21 @@ def run_episode(scenario: str, policy: str, seed: int, max_cycles: int | None = 
         if writer is not None:
             writer.close()
         env.close()
+
+
+def first_reached(explored, thresholds=THRESHOLDS) -> dict:
+    """``{"steps_to_90": step, ...}``: the first step (index of the trace, 0 = after reset)
+    at which the explored fraction is at or above each threshold; ``None`` if never.
+
+    >>> first_reached([0.0, 0.5, 0.95, 0.91, 0.99, 1.0])
+    {'steps_to_90': 2, 'steps_to_95': 2, 'steps_to_99': 4}
+    """
+    ex = np.asarray(explored, float)
+    out = {}
+    for th in thresholds:
+        hit = np.flatnonzero(ex >= th)
+        out[f"steps_to_{round(th * 100)}"] = int(hit[0]) if hit.size else None
+    return out
 
 
 def _config(scenario, policy, seed, max_cycles) -> dict:
@@ -467,8 +485,11 @@ def _padded(traces, length: int) -> np.ndarray:
 def write_plots(records, out: Path) -> list[Path]:
     """One PNG per scenario: H / H0 and explored fraction against time (s), mean line and
     min-max band over seeds per policy."""
-    import matplotlib
-
+    try:
+        import matplotlib
+    except ImportError:
+        print("matplotlib is not installed: no plots (pip install -e \".[figures]\")", file=sys.stderr)
+        return []
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 

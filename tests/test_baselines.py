@@ -213,3 +213,14 @@ def test_frontier_holds_still_on_coverage_tasks():
     obs, _ = env.reset(seed=0)
     act = FrontierPolicy(env)(obs)
     assert all(np.all(v == 0) for v in act.values())
+
+
+def test_docstring_examples():
+    """The package's doctests (pytest's doctest collection covers coverage_env/ only)."""
+    import doctest
+
+    import baselines.evaluate
+
+    for mod in (baselines, baselines.evaluate):
+        res = doctest.testmod(mod, optionflags=doctest.ELLIPSIS)
+        assert res.failed == 0 and res.attempted > 0, mod.__name__
