@@ -362,3 +362,17 @@ def test_weighted_sweeps_stay_in_bounds(tmp_path):
     out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-3000:]
     assert int(out.stdout.split()[-1]) == 16, out.stdout
+
+
+def test_power_sweep_labels_stay_bounded_when_offsets_dwarf_distances():
+    """Offsets of ~20 against distances below 1 (a sensor radius in square metres in a metric
+    that shrinks lengths tenfold): one robot owns everything, the others' labels are not
+    dominated near them.  Each robot may keep one label per vertex, so at most n * N labels
+    are expanded; before the per-(vertex, robot) record the sweep expanded 2.2e9 here."""
+    n, h = 160, 0.05
+    view = GridSpace.plane(np.ones((n, n), bool), h).reweighted(np.full((n, n), 1e-2))
+    sites = np.array([[1.5, 1.5], [6.5, 1.5], [1.5, 6.5], [6.5, 6.5]])
+    offsets = np.array([18.75, 9.0, 16.0, 0.0])
+    t = geodesic_voronoi(view, sites, offsets)
+    assert t.pops <= 4 * view.n_vertices
+    assert np.all(t.owner == 3)       # d^2 <= 0.64 < 9: the offset-0 robot wins everywhere

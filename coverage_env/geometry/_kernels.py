@@ -133,6 +133,7 @@ def power_voronoi_sweep(
     fstack,  # scratch (capacity,) int32 free labels
     bq,  # scratch (nbuckets, bucket capacity) int32 labels in each bucket
     bn,  # scratch (nbuckets,) int64 bucket lengths
+    kd,  # scratch (Np, >= n) float64 shortest label of each robot pushed at each vertex
     site_metric,  # (n, 2, 2) float64 metric at each robot
     owner,  # out (N,) int32
     dist,  # out (N,) float64
@@ -151,12 +152,15 @@ def power_voronoi_sweep(
     tol = 1e-10
     inv_w = 1.0 / width
     mask = nbuckets - 1
+    n_rob = offsets.shape[0]
     for i in range(pidx.shape[0]):
         v = pidx[i]
         vs[v, _OD] = np.inf
         vs[v, _SD] = np.inf
         vs[v, _SK] = -1.0
         vs[v, _OW] = -1.0
+        for r in range(n_rob):
+            kd[v, r] = np.inf
     bn[:] = 0
     top = 0
     nfree = 0
@@ -169,6 +173,9 @@ def power_voronoi_sweep(
         kf = np.float64(seed_k[s])
         nd = seed_d[s]
         npw = nd * nd + offsets[seed_k[s]]
+        if nd >= kd[w, seed_k[s]]:
+            continue  # robot already seeded here no farther
+        kd[w, seed_k[s]] = nd
         sk = vs[w, _SK]
         replace = True
         if sk >= 0:
@@ -231,10 +238,11 @@ def power_voronoi_sweep(
             p = d * d + ck
             # a label the vertex's pending label dominates propagates nothing: the pending
             # one (queued, or already propagated) covers everything it could reach
+            if kd[v, k] < d - tol * d:
+                continue  # superseded by a shorter label of the same robot
             sk = vs[v, _SK]
             if sk == kf:
-                if vs[v, _SD] < d - tol * d:
-                    continue  # superseded by a shorter label of the same robot
+                pass
             elif sk >= 0:
                 sd = vs[v, _SD]
                 sp = sd * sd + offsets[np.int64(sk)]
@@ -336,13 +344,16 @@ def power_voronoi_sweep(
                         if op < npw or (op == npw and ow <= kf):
                             continue
                 sk = vs[w, _SK]
-                if sk == kf:
-                    sd = vs[w, _SD]
-                    if average and abs(nd - sd) <= tol * nd:
+                # one label per (vertex, robot) and distance: a robot's label no shorter
+                # than one of its own already pushed at w propagates nothing new (without
+                # this, a robot that is neither w's owner nor its pending label would
+                # push one label per path: billions where offsets are large against d)
+                if nd >= kd[w, k] - tol * nd:
+                    if average and sk == kf and abs(nd - vs[w, _SD]) <= tol * nd:
                         _accumulate(av, w, _AC, cc, ce, csx, csy)
-                        continue
-                    if sd <= nd + tol * nd:
-                        continue  # no shorter (rounding-level differences are ties)
+                    continue
+                if sk == kf:
+                    pass
                 elif sk >= 0:
                     sd = vs[w, _SD]
                     sp = sd * sd + offsets[np.int64(sk)]
@@ -359,6 +370,7 @@ def power_voronoi_sweep(
                     nn = top
                     top += 1
                 ld[nn] = nd
+                kd[w, k] = nd
                 li[nn, _LV] = w
                 li[nn, _LK] = k
                 li[nn, _LF] = ccode

@@ -207,6 +207,16 @@ def _scratch(space: GridSpace, nbuckets: int) -> dict:
     return sc
 
 
+def _robot_scratch(space: GridSpace, n: int) -> np.ndarray:
+    """Per-(vertex, robot) shortest pushed label of the power sweep, ``(Np, >= n)``; grows."""
+    sc = space._scratch
+    kd = sc.get("kd")
+    if kd is None or kd.shape[1] < n:
+        kd = np.empty((space._n_pad, max(n, 4)))
+        sc["kd"] = kd
+    return kd
+
+
 def _grow(space: GridSpace, code: int) -> None:
     """Make room after a sweep reported overflow: -1 buckets, -2 the label pool."""
     sc = space._scratch
@@ -299,7 +309,8 @@ def geodesic_voronoi(
             pops = power_voronoi_sweep(
                 *layout, space._pidx[sv], sk, sd, dirs, c, average, width, nbuckets,
                 space._pidx, scratch["vs"], scratch["av"], scratch["pdir"], scratch["ld"], scratch["li"],
-                scratch["la"], scratch["fstack"], scratch["bq"], scratch["bn"], g_site, owner,
+                scratch["la"], scratch["fstack"], scratch["bq"], scratch["bn"], _robot_scratch(space, n),
+                g_site, owner,
                 dist, direc, coherence,
             )
         if pops >= 0:
