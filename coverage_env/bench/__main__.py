@@ -1,4 +1,4 @@
-"""``python -m coverage_env.bench [geometry|sim|exploration|all] [options]``: run the benchmarks."""
+"""``python -m coverage_env.bench [geometry|sim|exploration|env|all] [options]``: run the benchmarks."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import sys
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    which = argv.pop(0) if argv and argv[0] in ("geometry", "sim", "exploration", "all") else "all"
+    which = argv.pop(0) if argv and argv[0] in ("geometry", "sim", "exploration", "env", "all") else "all"
     if which in ("geometry", "all"):
         from . import geometry
 
@@ -20,6 +20,10 @@ def main(argv: list[str] | None = None) -> int:
         from . import exploration
 
         exploration.main(argv if which == "exploration" else [])
+    if which in ("env", "all"):
+        from . import env
+
+        env.main(argv if which == "env" else [])
     return 0
 
 

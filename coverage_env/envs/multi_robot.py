@@ -209,8 +209,9 @@ class CoverageParallelEnv(ParallelEnv):
             self._rng = np.random.default_rng(seed)
         options = dict(options or {})
         poses = options.pop("poses", None)
-        if options:
-            raise ValueError(f"unknown reset option(s) {sorted(options)}; valid: ['poses']")
+        if options:  # other keys are ignored, as Gymnasium envs do (PettingZoo's test sends some)
+            warnings.warn(f"reset: ignoring unknown option(s) {sorted(options)}; valid: ['poses']",
+                          stacklevel=2)
         if poses is None:
             poses = spawn_poses(self.sim.map, self.n, rng=self._rng, body_radius=self.body_radius)
         else:

@@ -72,6 +72,18 @@ class _Robot:
     pressed: int = 0               # steps in a row the wall guard cancelled most of the law
 
 
+class _Lazy:
+    """The frontier grid, computed at the first retarget of a step and shared by the team."""
+
+    def __init__(self, make, owner) -> None:
+        self.make, self.owner = make, owner
+
+    def get(self) -> np.ndarray:
+        if self.owner._frontier_cache is None:
+            self.owner._frontier_cache = self.make()
+        return self.owner._frontier_cache
+
+
 class GeodesicLloydPolicy:
     """The geodesic-Lloyd reference policy (see the module docstring).
 
@@ -146,7 +158,10 @@ class GeodesicLloydPolicy:
         self.last_geometry = geo
         self._t += 1
         actions = {}
-        frontier = None
+        self._frontier_cache = None
+        if self.exploration:  # per robot: cells of its cell still above tau (one pass)
+            unexplored = np.bincount(np.maximum(geo.tess.owner, 0), weights=(geo.entropy >= self.scenario.tau)
+                                     & (geo.tess.owner >= 0), minlength=len(self.agents))
         for a in self.team:
             if a not in observations:
                 continue
@@ -157,9 +172,7 @@ class GeodesicLloydPolicy:
             rob.history.append(p.copy())
             u = geo.velocity[k]
             if self.exploration:
-                if frontier is None:
-                    frontier = self._frontier(ent, occ)
-                v_chart = self._explore(a, k, rob, geo, u, p, ent, occ, frontier)
+                v_chart = self._explore(a, k, rob, geo, u, p, ent, occ, unexplored[k] > 0)
             else:
                 v_chart = self._cover(k, rob, geo, u, p, occ)
             wanted = float(np.linalg.norm(v_chart))
@@ -225,12 +238,11 @@ class GeodesicLloydPolicy:
             return False
         return float(np.linalg.norm(rob.history[-1] - rob.history[0])) < self.stuck_distance
 
-    def _explore(self, a, k, rob: _Robot, geo: TeamGeometry, u, p, ent, occ, frontier) -> np.ndarray:
+    def _explore(self, a, k, rob: _Robot, geo: TeamGeometry, u, p, ent, occ, unexplored_mass) -> np.ndarray:
         tau = self.scenario.tau
         stuck = self._stuck(rob)
+        frontier = _Lazy(lambda: self._frontier(ent, occ), self)
         if rob.mode == "lloyd":
-            mine = geo.tess.owner == k
-            unexplored_mass = bool(np.any(geo.entropy[mine] >= tau))
             vanished = float(np.linalg.norm(u)) < self.u_min and unexplored_mass
             if vanished or stuck or rob.pressed >= self.pressed_steps:
                 if self._retarget(a, k, rob, geo, p, occ, frontier):
@@ -254,7 +266,7 @@ class GeodesicLloydPolicy:
             rob.mode = "lloyd"
             return self._law(u, k)
         rob.field_age += 1
-        if rob.field_age > 25:  # walls seen since: refresh the path
+        if rob.field_age > 40:  # walls seen since: refresh the path
             self._plan(rob, occ, geo)
         return self._descend(rob, p, k)
 
@@ -264,22 +276,30 @@ class GeodesicLloydPolicy:
         rob.blacklist = near if rob.blacklist is None else rob.blacklist | near
 
     def _retarget(self, a, k, rob: _Robot, geo: TeamGeometry, p, occ, frontier) -> bool:
-        """Pick the nearest reachable frontier cell (own cell first), not blacklisted, away
-        from targets teammates claimed; plan the path.  False when there is none."""
+        """Pick the nearest reachable frontier cell, not blacklisted, away from targets
+        teammates claimed; plan the path there.  False when there is none.
+
+        Its own cell's candidates come first, ranked by the team tessellation's distances
+        (already computed this step); only when its cell has none does a sweep from the
+        robot rank the rest (metres along the configuration space)."""
         nav = self._nav_space(occ, geo)
-        cand = frontier.ravel() & ~nav.blocked
+        cand = frontier.get().ravel() & ~nav.blocked
         if rob.blacklist is not None:
             cand &= ~rob.blacklist
-        if not cand.any():
-            return False
-        space = geo.space
-        d = geodesic_voronoi(nav, p[None]).distance   # metres along the configuration space
-        score = np.where(cand, d, np.inf)
-        score[geo.tess.owner != k] += 2.0        # prefer its own cell (the tessellation's split)
+        claimed = np.zeros_like(cand)
+        coords = geo.space.coords
         for b, other in self._robots.items():
             if b != a and other.mode == "goto" and other.target >= 0:
-                near = np.linalg.norm(space.coords - space.coords[other.target], axis=1) < self.claim_radius
-                score[near] += 3.0
+                claimed |= np.linalg.norm(coords - coords[other.target], axis=1) < self.claim_radius
+        if (cand & ~claimed).any():
+            cand &= ~claimed
+        if not cand.any():
+            return False
+        own = cand & (geo.tess.owner == k)
+        if own.any():
+            score = np.where(own, geo.tess.distance, np.inf)
+        else:
+            score = np.where(cand, geodesic_voronoi(nav, p[None]).distance, np.inf)
         best = int(np.argmin(score))
         if not np.isfinite(score[best]):
             return False

@@ -1,0 +1,132 @@
+"""Env benchmark: steps per second of ``env.step`` + the reference policy, with a breakdown.
+
+``python -m coverage_env.bench env [--quick] [--steps N]``
+
+The env's own methods are wrapped with timers (nothing is re-implemented here), so the
+breakdown is the real code path: physics (``MultiRobotSim.step``), lidar
+(``MultiRobotSim.lidar``), belief (``OccupancyBelief.update``), tessellation (the team
+geometry: re-weighting, sweep, cell sums), observations, and the policy's own work (the
+tessellation it shares with the env is found in the cache, so it is not counted twice).
+Then how the rate grows with the map (office, Willow and Levine from ``../shared/maps``
+when present) and with the team (2 to 32 robots).  No rendering.  It prints; it asserts
+nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["main", "measure"]
+
+
+class _Timers:
+    def __init__(self) -> None:
+        self.total = defaultdict(float)
+
+    def wrap(self, obj, name: str, label: str) -> None:
+        fn = getattr(obj, name)
+        total = self.total
+
+        def timed(*a, **k):
+            t0 = time.perf_counter()
+            try:
+                return fn(*a, **k)
+            finally:
+                total[label] += time.perf_counter() - t0
+
+        setattr(obj, name, timed)
+
+
+def measure(scenario: str = "office_exploration", steps: int = 200, seed: int = 0, warmup: int = 20,
+            **overrides) -> dict:
+    """Run ``steps`` steps (after ``warmup``) and return ms per step, in all and per part."""
+    import coverage_env
+    from coverage_env.policies import GeodesicLloydPolicy
+
+    overrides.setdefault("max_cycles", steps + warmup + 1)
+    env = coverage_env.parallel_env(scenario, **overrides)
+    policy = GeodesicLloydPolicy(env)
+    obs, _ = env.reset(seed=seed)
+    policy.reset()
+    for _ in range(warmup):
+        obs, *_ = env.step(policy(obs))
+    tm = _Timers()
+    tm.wrap(env.sim, "step", "physics")
+    tm.wrap(env.sim, "lidar", "lidar")
+    if env.belief is not None:
+        tm.wrap(env.belief, "update", "belief")
+    tm.wrap(env.planner, "_compute", "tessellation")
+    tm.wrap(env, "_observations", "observations")
+    t_policy = 0.0
+    n = 0
+    t0 = time.perf_counter()
+    while env.agents and n < steps:
+        t1 = time.perf_counter()
+        actions = policy(obs)
+        t_policy += time.perf_counter() - t1
+        obs, *_ = env.step(actions)
+        n += 1
+    wall = time.perf_counter() - t0
+    parts = {k: 1e3 * v / n for k, v in tm.total.items()}
+    parts["policy"] = 1e3 * t_policy / n
+    parts["other env"] = 1e3 * wall / n - sum(parts.values())
+    out = {"scenario": scenario, "steps": n, "ms_per_step": 1e3 * wall / n, "steps_per_s": n / wall,
+           "parts": parts, "grid": env.grid.shape, "robots": env.n}
+    env.close()
+    return out
+
+
+def _shared_maps() -> Path:
+    return Path(__file__).resolve().parents[2].parent / "shared" / "maps"
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(prog="python -m coverage_env.bench env", description=__doc__.split("\n")[0])
+    ap.add_argument("--steps", type=int, default=200, help="timed steps per case")
+    ap.add_argument("--quick", action="store_true", help="fewer steps, office only, teams up to 8")
+    args = ap.parse_args(argv)
+    try:
+        import numba
+
+        numba.set_num_threads(1)
+    except Exception:
+        pass
+    steps = 60 if args.quick else args.steps
+    order = ("physics", "lidar", "belief", "tessellation", "observations", "policy", "other env")
+    print("env: office_exploration, 4 robots, 284 x 333 grid, env.step + reference policy, no rendering")
+    r = measure("office_exploration", steps=steps)
+    print(f"  {r['ms_per_step']:.2f} ms/step = {r['steps_per_s']:.0f} steps/s (budget >= 100; the paper's loop: 3-4 Hz)")
+    for k in order:
+        if k in r["parts"]:
+            print(f"    {k:<13} {r['parts'][k]:6.2f} ms")
+    print("\nscaling with the map (4 robots):")
+    print(f"  {'map':<34} {'grid':>11} {'ms/step':>8} {'steps/s':>8} {'tessellation':>12}")
+    cases = [("office (0.05 m)", "office", {}), ("office (0.1 m)", "office", {"cell_size": 0.1})]
+    maps = _shared_maps()
+    if not args.quick and maps.is_dir():
+        cases += [("willow (0.2 m)", str(maps / "willow" / "willow-2010-02-18-0.10.yaml"), {"cell_size": 0.2}),
+                  ("levine (0.2 m)", str(maps / "levine" / "levine.yaml"), {"cell_size": 0.2})]
+    for label, m, kw in cases:
+        try:
+            r = measure("office_exploration", steps=steps, map=m, **kw)
+        except Exception as exc:  # a benchmark must not die on a data problem
+            print(f"  {label:<34} skipped: {exc}")
+            continue
+        g = f"{r['grid'][0]}x{r['grid'][1]}"
+        print(f"  {label:<34} {g:>11} {r['ms_per_step']:>8.2f} {r['steps_per_s']:>8.0f} {r['parts']['tessellation']:>12.2f}")
+    print("\nscaling with the team (office, 0.05 m):")
+    print(f"  {'robots':>6} {'ms/step':>8} {'steps/s':>8} {'physics':>8} {'lidar':>6} {'belief':>7} {'tess.':>6} {'policy':>7}")
+    for n in (2, 4, 8) if args.quick else (2, 4, 8, 16, 32):
+        r = measure("office_exploration", steps=steps, n_robots=n)
+        p = r["parts"]
+        print(f"  {n:>6} {r['ms_per_step']:>8.2f} {r['steps_per_s']:>8.0f} {p['physics']:>8.2f} {p['lidar']:>6.2f} "
+              f"{p['belief']:>7.2f} {p['tessellation']:>6.2f} {p['policy']:>7.2f}")
+
+
+if __name__ == "__main__":
+    main()

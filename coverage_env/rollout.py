@@ -1,0 +1,192 @@
+"""Roll out the reference policy on a scenario: a video, a picture, and the final numbers.
+
+``python -m coverage_env.rollout --scenario office_exploration --out runs/`` (or the
+``coverage-rollout`` console script) runs :class:`~coverage_env.policies.GeodesicLloydPolicy`
+for one episode and writes, in ``--out``:
+
+- ``{scenario}_seed{seed}.mp4``: every step's frame (the MuJoCo top-down view beside the
+  coverage overlay: entropy, cells, robots, tracks, a caption with step, H and explored);
+- ``{scenario}_seed{seed}_final.png``: the final tessellation over the entropy map;
+- ``{scenario}_seed{seed}.json``: H and the explored fraction at every step,
+
+and prints the final ``H``, ``H / H_0``, the explored fraction and the steps to 90 / 95 / 99 %
+explored.  ``--no-video`` skips the frames (rendering on a CPU-only machine costs about as
+much as the simulation); ``--every N`` keeps every N-th frame.  On the heterogeneous scenario
+robot 0 is driven by the scripted :class:`~coverage_env.policies.RoomKeeper`.
+
+Examples
+--------
+>>> from coverage_env.rollout import rollout
+>>> r = rollout("l_shape_coverage", out=None, max_cycles=15, video=False, progress=False)
+>>> r["steps"], bool(r["final_H"] < r["H0"])
+(15, True)
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["rollout", "main"]
+
+THRESHOLDS = (0.9, 0.95, 0.99)
+
+
+def rollout(scenario: str = "office_exploration", *, seed: int = 0, out: str | Path | None = "runs",
+            max_cycles: int | None = None, video: bool = True, every: int = 1, size: int | None = None,
+            progress: bool = True, **overrides) -> dict:
+    """Run one episode of the reference policy; returns the summary (see the module docstring).
+
+    Parameters
+    ----------
+    scenario : str
+        A registered scenario name.
+    seed : int
+    out : str or Path, optional
+        Output folder (created); ``None`` writes nothing.
+    max_cycles : int, optional
+        Episode length (default the scenario's).
+    video : bool
+        Write the MP4 (needs a GL backend; EGL on CPU machines).
+    every : int
+        Keep every ``every``-th frame.
+    size : int, optional
+        Frame height (each half), pixels.
+    progress : bool
+        A progress bar on stderr.
+    **overrides
+        Other scenario options.
+    """
+    import coverage_env
+    from coverage_env.policies import GeodesicLloydPolicy, RoomKeeper
+
+    if every < 1:
+        raise ValueError(f"every must be >= 1, got {every}")
+    if max_cycles is not None:
+        overrides["max_cycles"] = max_cycles
+    if size is not None:
+        overrides["render_size"] = size
+    out_dir = None if out is None else Path(out)
+    if out_dir is not None:
+        if out_dir.exists() and not out_dir.is_dir():
+            raise ValueError(f"--out {out_dir} exists and is not a folder")
+        out_dir.mkdir(parents=True, exist_ok=True)
+    want_frames = video and out_dir is not None
+    env = coverage_env.parallel_env(scenario, render_mode="rgb_array" if want_frames else None, **overrides)
+    spec = env.scenario
+    stem = f"{spec.name}_seed{seed}"
+    policy = GeodesicLloydPolicy(env)
+    keepers = [RoomKeeper(env, robot=k) for k in spec.external]
+    obs, infos = env.reset(seed=seed)
+    policy.reset()
+    for kp in keepers:
+        kp.reset(obs)
+    first = infos[env.possible_agents[0]]
+    H0 = first["H"]
+    H, explored = [H0], [first["explored_fraction"]]
+    writer = None
+    if want_frames:
+        from coverage_env.render import VideoWriter
+
+        writer = VideoWriter(out_dir / f"{stem}.mp4", fps=env.metadata["render_fps"] / every)
+        writer.append(env.render())
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=spec.max_cycles, desc=spec.name, unit="step", disable=None)  # off without a TTY
+    t0 = time.perf_counter()
+    steps = 0
+    last = first
+    try:
+        while env.agents:
+            actions = policy(obs)
+            for kp in keepers:
+                actions.update(kp(obs))
+            obs, rewards, terms, truncs, infos = env.step(actions)
+            steps += 1
+            last = next(iter(infos.values()))
+            H.append(last["H"])
+            explored.append(last["explored_fraction"])
+            if writer is not None and (steps % every == 0 or not env.agents):
+                writer.append(env.render())
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(H=f"{last['H']:.4g}", explored=f"{100 * last['explored_fraction']:.1f}%")
+    finally:
+        if bar is not None:
+            bar.close()
+        if writer is not None:
+            writer.close()
+    wall = time.perf_counter() - t0
+    ex = np.asarray(explored)
+    to = {f"steps_to_{int(100 * t)}": (int(np.argmax(ex >= t)) if np.any(ex >= t) else None) for t in THRESHOLDS}
+    summary = {
+        "scenario": spec.id, "seed": seed, "steps": steps, "H0": H0, "final_H": last["H"],
+        "H_over_H0": last["H"] / H0, "explored_fraction": last["explored_fraction"], **to,
+        "collisions": sum(infos[a]["collisions_total"] for a in infos) if infos else 0.0,
+        "sim_failure": bool(last["sim_failure"]), "ms_per_step": 1e3 * wall / max(steps, 1),
+    }
+    if out_dir is not None:
+        _final_picture(env, out_dir / f"{stem}_final.png")
+        (out_dir / f"{stem}.json").write_text(json.dumps({**summary, "H": H, "explored": explored}, indent=1))
+        summary["video"] = str(writer.path) if writer is not None else None
+        summary["picture"] = str(out_dir / f"{stem}_final.png")
+    env.close()
+    return summary
+
+
+def _final_picture(env, path: Path) -> None:
+    """The final tessellation over the entropy map (the overlay alone; no GL needed)."""
+    import imageio.v2 as imageio
+
+    from coverage_env.render import OverlayRenderer, caption, format_caption
+
+    geo = env.geometry
+    ov = OverlayRenderer(env.sim.map, 2 * env.scenario.render_size, grid=env.grid, body_radius=env.body_radius)
+    owner = env.planner.space.to_grid(geo.tess.owner, fill=-1).astype(np.int32)
+    field = env._ent32.astype(np.float64) if env.exploration else None
+    img = ov.draw(field=field, field_range=(0.0, 1.0) if field is not None else None, owner=owner,
+                  poses=env.sim.poses(), trajectories=[np.array(t) for t in env._tracks],
+                  radii=env.radii.tolist())
+    explored = env.explored_fraction() if env.exploration else None
+    imageio.imwrite(path, caption(img, format_caption(step=env._t, H=geo.H, explored=explored)))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command-line entry point (see the module docstring)."""
+    from coverage_env.tasks import scenario_names
+
+    p = argparse.ArgumentParser(prog="python -m coverage_env.rollout", description=__doc__.split("\n")[0])
+    p.add_argument("--scenario", default="office_exploration", help=f"one of {', '.join(scenario_names())}")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default="runs", help="output folder (default runs/)")
+    p.add_argument("--max-cycles", type=int, default=None, help="episode length (default the scenario's)")
+    p.add_argument("--no-video", action="store_true", help="skip the MP4")
+    p.add_argument("--every", type=int, default=1, help="keep every N-th frame")
+    p.add_argument("--size", type=int, default=None, help="frame height of each half, px")
+    a = p.parse_args(argv)
+    try:
+        r = rollout(a.scenario, seed=a.seed, out=a.out, max_cycles=a.max_cycles, video=not a.no_video,
+                    every=a.every, size=a.size)
+    except ValueError as exc:
+        p.error(str(exc))
+    print(f"{r['scenario']} seed {r['seed']}: {r['steps']} steps, {r['ms_per_step']:.1f} ms/step")
+    print(f"final H = {r['final_H']:.6g}  (H / H_0 = {r['H_over_H0']:.4f}, H_0 = {r['H0']:.6g})")
+    print(f"explored = {100 * r['explored_fraction']:.2f} %  "
+          + "  ".join(f"{k[9:]}%: {v if v is not None else '-'}" for k, v in r.items() if k.startswith("steps_to_")))
+    print(f"collisions (robot-steps in contact) = {r['collisions']:.0f}")
+    if r.get("video"):
+        print(f"wrote {r['video']}")
+    if r.get("picture"):
+        print(f"wrote {r['picture']}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

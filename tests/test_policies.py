@@ -1,0 +1,142 @@
+"""The reference policy and the team geometry it shares with the env: outcomes, not internals."""
+
+from __future__ import annotations
+
+import types
+
+import numpy as np
+import pytest
+
+import coverage_env
+from coverage_env.geometry import GridSpace, geodesic_voronoi, lloyd
+from coverage_env.policies import GeodesicLloydPolicy, RoomKeeper
+from coverage_env.tasks import TeamPlanner, power_offsets_for
+
+
+def _episode(env, policy, seed, keepers=()):
+    obs, infos = env.reset(seed=seed)
+    policy.reset()
+    for kp in keepers:
+        kp.reset(obs)
+    first = infos["robot_0"]
+    steps = 0
+    track = []
+    while env.agents:
+        act = policy(obs)
+        for kp in keepers:
+            act.update(kp(obs))
+        obs, rew, term, trunc, infos = env.step(act)
+        steps += 1
+        track.append(env.sim.poses()[:, :2].copy())
+    return first, infos["robot_0"], term["robot_0"], steps, np.array(track)
+
+
+def test_office_exploration_converges_within_the_episode():
+    """The issue's bar: the reference policy explores the reachable office within the
+    default episode length (1500 steps).  Measured seeds 0 / 1: done at 639 / 914 steps,
+    99 % explored at 626 / 687 (README)."""
+    env = coverage_env.parallel_env("office_exploration")
+    first, last, terminated, steps, _ = _episode(env, GeodesicLloydPolicy(env), seed=0)
+    assert terminated and steps < env.scenario.max_cycles
+    assert last["explored_fraction"] >= env.scenario.explore_done
+    assert last["sim_failure"] == 0.0
+    assert last["H"] < first["H"]
+
+
+def test_l_shape_coverage_reaches_rest_near_the_point_robot_lloyd_optimum():
+    """Physical robots under the reference policy vs the geometry layer's point-robot Lloyd
+    descent from the same start: the env's final H may not be worse by more than 5 %
+    (measured on seed 0: 598.8 for the robots, against the point descent from their start; the robots
+    stop within rest_tol = 5 cm of their centroids)."""
+    env = coverage_env.parallel_env("l_shape_coverage")
+    policy = GeodesicLloydPolicy(env)
+    first, last, terminated, steps, track = _episode(env, policy, seed=0)
+    assert terminated and last["at_rest"] == 1.0
+    start = track[0]
+    ref = lloyd(env.planner.space, env.planner.to_chart(start), steps=300)
+    assert last["H"] < 1.05 * ref.H[-1]
+    assert last["H"] < 0.75 * first["H"]               # measured 598.8 / 884.5 = 0.68 (seed 0)
+
+
+def test_policy_needs_no_simulator_and_shares_the_envs_tessellation():
+    env = coverage_env.parallel_env("office_exploration", max_cycles=30)
+    static = types.SimpleNamespace(scenario=env.scenario, grid=env.grid, possible_agents=env.possible_agents,
+                                   max_linear=env.max_linear, max_angular=env.max_angular,
+                                   body_radius=env.body_radius)
+    policy = GeodesicLloydPolicy(static)      # no sim, belief or planner: observations only
+    obs, _ = env.reset(seed=4)
+    policy.reset()
+    for _ in range(10):
+        obs, *_ = env.step(policy(obs))
+    policy(obs)
+    # computed once per step: the policy found the env's geometry of this step in the cache
+    assert policy.last_geometry is env.geometry
+    # and a cold computation from the observations alone gives the same tessellation
+    TeamPlanner._last = None
+    policy(obs)
+    assert policy.last_geometry is not env.geometry
+    np.testing.assert_array_equal(policy.last_geometry.tess.owner, env.geometry.tess.owner)
+    assert policy.last_geometry.H == env.geometry.H
+
+
+def test_external_robot_gets_no_action_and_the_room_keeper_stays_in_its_room():
+    env = coverage_env.parallel_env("office_exploration_heterogeneous", max_cycles=250)
+    policy = GeodesicLloydPolicy(env)
+    keeper = RoomKeeper(env, robot=0)
+    obs, _ = env.reset(seed=2)
+    assert "robot_0" not in policy(obs)
+    _, last, _, _, track = _episode(env, policy, seed=2, keepers=[keeper])
+    start = track[0, 0]
+    dist = np.linalg.norm(track[:, 0] - start, axis=1)
+    assert dist.max() < keeper.radius + 0.3            # it patrols near its start...
+    assert np.ptp(track[:, 0], axis=0).max() > 0.8     # ...and does move
+    # same room: every visited cell is in the start's connected free region of the disc
+    from scipy import ndimage
+    g = env.grid
+    ij = lambda p: tuple(np.floor(env.planner.to_chart(p) / g.resolution).astype(int))  # noqa: E731
+    nx, ny = g.shape
+    X, Y = np.meshgrid((np.arange(nx) + 0.5) * g.resolution, (np.arange(ny) + 0.5) * g.resolution, indexing="ij")
+    c = env.planner.to_chart(start)
+    disc = (X - c[0]) ** 2 + (Y - c[1]) ** 2 <= (keeper.radius + 0.3) ** 2
+    lab, _ = ndimage.label(env.truth_free & disc)
+    assert {int(lab[ij(p)]) for p in track[:, 0]} == {int(lab[ij(start)])}
+    assert last["sim_failure"] == 0.0
+
+
+@pytest.mark.parametrize("scale_name", ["explored metric", "unit metric"])
+def test_power_offsets_larger_radius_larger_cell_without_swallowing(scale_name):
+    """Offsets c_k = s (R_max^2 - R_k^2) with s the metric weight where the sensors work
+    (eps_zeta in explored space): the 5 m sensor gets a larger cell than with equal
+    offsets, and every robot keeps a real cell.  With -R^2 in square metres in explored
+    space (s = 1 against distances shrunk to a tenth) the 5 m sensor swallows the rest,
+    which is why the offsets carry the metric's scale."""
+    n, h = 160, 0.05
+    zeta_value = 1e-2 if scale_name == "explored metric" else 1.0
+    base = GridSpace.plane(np.ones((n, n), bool), h)
+    view = base.reweighted(np.full((n, n), zeta_value))
+    sites = np.array([[1.5, 1.5], [6.5, 1.5], [1.5, 6.5], [6.5, 6.5]])
+    radii = [2.5, 4.0, 3.0, 5.0]
+    equal = np.bincount(geodesic_voronoi(view, sites).owner, minlength=4)
+    power = np.bincount(geodesic_voronoi(view, sites, power_offsets_for(radii, zeta_value)).owner, minlength=4)
+    assert power[3] > 1.3 * equal[3]                      # the largest sensor grows
+    assert power.min() > 0.05 * base.n_vertices           # nobody is swallowed
+    assert np.argsort(power).tolist()[-1] == 3
+    if scale_name == "explored metric":
+        wrong = np.bincount(geodesic_voronoi(view, sites, power_offsets_for(radii, 1.0)).owner, minlength=4)
+        assert wrong[3] > 0.9 * base.n_vertices           # metres^2 against metric distances
+
+
+def test_team_planner_blocks_believed_walls_but_never_a_robots_cell():
+    shape = (40, 30)
+    planner = TeamPlanner(shape, 0.1, task="exploration")
+    ent = np.ones(shape, np.float32)
+    occ = np.full(shape, 0.5, np.float32)
+    occ[20, :] = 0.95                                     # a believed wall across the grid
+    occ[5, 5] = 0.95                                      # a stray belief under robot 0
+    g = planner([[0.55, 0.55], [3.05, 2.05]], ent, occ)
+    wall = np.zeros(shape, bool)
+    wall[20, :] = True
+    assert np.all(g.tess.owner[wall.ravel()] == -1)
+    assert g.tess.owner[5 * 30 + 5] == 0                  # its own cell stays in the graph
+    left = (np.arange(40) < 20)[:, None] & np.ones(shape, bool)
+    assert np.all(g.tess.owner[left.ravel() & ~wall.ravel()] == 0)   # the wall splits the grid
