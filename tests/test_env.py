@@ -236,3 +236,27 @@ def test_torchrl_wrapper_rolls_out():
     td = wrapped.rollout(4)
     assert td.batch_size[0] == 4
     assert wrapped.group_map == {"robot": ["robot_0", "robot_1", "robot_2"]}
+
+
+def test_play_without_a_display_exits_with_a_message(monkeypatch, capsys):
+    from coverage_env import play
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr(play.sys, "platform", "linux")
+    assert play.main([]) == 2
+    assert "needs a display" in capsys.readouterr().err
+
+
+def test_rollout_writes_video_picture_and_summary(tmp_path):
+    from coverage_env.rollout import main, rollout
+
+    r = rollout("l_shape_coverage", out=tmp_path, max_cycles=6, size=96, progress=False)
+    assert (tmp_path / "l_shape_coverage_seed0.mp4").stat().st_size > 1000
+    assert (tmp_path / "l_shape_coverage_seed0_final.png").stat().st_size > 1000
+    assert r["steps"] == 6 and r["final_H"] < r["H0"]
+    import json
+    rec = json.loads((tmp_path / "l_shape_coverage_seed0.json").read_text())
+    assert len(rec["H"]) == 7 and rec["final_H"] == rec["H"][-1]
+    with pytest.raises(SystemExit):
+        main(["--scenario", "l_shape_coverage", "--out", str(tmp_path / "l_shape_coverage_seed0.json")])
