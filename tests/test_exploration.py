@@ -337,10 +337,11 @@ def test_explored_fraction_hand_made():
 
 
 def test_power_offsets():
+    # c_k = s (R_max^2 - R_k^2): -s R_k^2 shifted so the largest sensor's offset is 0
     np.testing.assert_allclose(power_offsets([1.0, 2.0, 0.5], zeta_scale=0.01),
-                               [-0.01, -0.04, -0.0025], rtol=1e-15)
-    np.testing.assert_array_equal(power_offsets([3.0], zeta_scale=1.0), [-9.0])
-    assert power_offsets([2.0])[0] == pytest.approx(-4 * ex.EPS_ZETA)
+                               [0.03, 0.0, 0.0375], rtol=1e-14)
+    np.testing.assert_array_equal(power_offsets([3.0], zeta_scale=1.0), [0.0])
+    assert power_offsets([2.0, 1.0])[1] == pytest.approx(3 * ex.EPS_ZETA)
     for bad in ([np.nan], [-1.0], [[1.0]]):
         with pytest.raises(ValueError, match="radii"):
             power_offsets(bad)

@@ -10,7 +10,8 @@ import pytest
 import coverage_env
 from coverage_env.geometry import GridSpace, geodesic_voronoi, lloyd
 from coverage_env.policies import GeodesicLloydPolicy, RoomKeeper
-from coverage_env.tasks import TeamPlanner, power_offsets_for
+from coverage_env.exploration import power_offsets
+from coverage_env.tasks import TeamPlanner
 
 
 def _episode(env, policy, seed, keepers=()):
@@ -117,12 +118,12 @@ def test_power_offsets_larger_radius_larger_cell_without_swallowing(scale_name):
     sites = np.array([[1.5, 1.5], [6.5, 1.5], [1.5, 6.5], [6.5, 6.5]])
     radii = [2.5, 4.0, 3.0, 5.0]
     equal = np.bincount(geodesic_voronoi(view, sites).owner, minlength=4)
-    power = np.bincount(geodesic_voronoi(view, sites, power_offsets_for(radii, zeta_value)).owner, minlength=4)
+    power = np.bincount(geodesic_voronoi(view, sites, power_offsets(radii, zeta_value)).owner, minlength=4)
     assert power[3] > 1.3 * equal[3]                      # the largest sensor grows
     assert power.min() > 0.05 * base.n_vertices           # nobody is swallowed
     assert np.argsort(power).tolist()[-1] == 3
     if scale_name == "explored metric":
-        wrong = np.bincount(geodesic_voronoi(view, sites, power_offsets_for(radii, 1.0)).owner, minlength=4)
+        wrong = np.bincount(geodesic_voronoi(view, sites, power_offsets(radii, 1.0)).owner, minlength=4)
         assert wrong[3] > 0.9 * base.n_vertices           # metres^2 against metric distances
 
 

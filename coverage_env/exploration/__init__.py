@@ -52,9 +52,11 @@ against the ``zeta`` volume element; ``zeta`` shapes distances only.
 reachable cells (ground truth the caller knows, the belief does not) with ``e < tau``.
 
 **Heterogeneous teams** (:func:`power_offsets`): sensor radii ``R_k`` give power offsets
-``c_k = -eps_zeta * R_k**2``, a squared length in the metric of explored space (where a metre
-of floor is ``sqrt(eps_zeta)`` long), so they stay commensurate with the distances the
-weighted tessellation measures; ``zeta_scale = 1`` gives the paper's ``-R_k**2``.
+``c_k = eps_zeta * (R_max**2 - R_k**2)``, a squared length in the metric of explored space
+(where a metre of floor is ``sqrt(eps_zeta)`` long), so they stay commensurate with the
+distances the weighted tessellation measures; ``zeta_scale = 1`` gives the paper's
+``-R_k**2``, shifted by ``R_max**2`` so that every offset and ``H`` are non-negative (a
+common shift changes no cell and no gradient).
 
 Defaults and why
 ----------------

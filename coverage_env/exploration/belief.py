@@ -715,13 +715,15 @@ def explored_fraction(entropy: Any, truth_free: Any, tau: float = TAU) -> float:
 
 
 def power_offsets(radii: Any, zeta_scale: float = EPS_ZETA) -> np.ndarray:
-    """Power-cell offsets ``c_k = -zeta_scale * R_k**2`` for a heterogeneous team.
+    """Power-cell offsets ``c_k = zeta_scale * (R_max**2 - R_k**2)`` for a heterogeneous team.
 
     The geodesic power distance is ``d(x, p_k)**2 + c_k`` with ``d`` measured in the
     ``zeta``-weighted metric, where explored space has ``zeta = eps_zeta``: a sensor radius
     ``R_k`` (metres of floor) is ``sqrt(eps_zeta) * R_k`` long in that metric, so the offsets
-    are squared metric lengths ``-eps_zeta * R_k**2`` (``zeta_scale`` defaults to
-    ``EPS_ZETA``); with ``zeta_scale = 1`` they are the paper's ``-R_k**2``.
+    are squared metric lengths, the paper's ``-R_k**2`` scaled by ``zeta_scale`` (default
+    ``EPS_ZETA``; 1 for the unweighted plane).  They are shifted by ``zeta_scale * R_max**2``
+    so that every ``c_k >= 0`` and ``H > 0`` (a common shift changes no cell and no
+    gradient; rewards divide by ``H_0``).
 
     Parameters
     ----------
@@ -738,12 +740,12 @@ def power_offsets(radii: Any, zeta_scale: float = EPS_ZETA) -> np.ndarray:
     --------
     >>> from coverage_env.exploration import power_offsets
     >>> power_offsets([1.0, 2.0], zeta_scale=0.01).tolist()
-    [-0.01, -0.04]
+    [0.03, 0.0]
     """
     r = np.asarray(radii, dtype=np.float64)
-    if r.ndim != 1:
+    if r.ndim != 1 or r.size == 0:
         raise ValueError(f"radii must be 1-D (one per robot), got shape {r.shape}")
     if not np.isfinite(r).all() or (r < 0).any():
         raise ValueError("radii must be finite and >= 0")
     zeta_scale = _positive("zeta_scale", zeta_scale)
-    return -zeta_scale * r * r
+    return zeta_scale * (r.max() ** 2 - r * r)

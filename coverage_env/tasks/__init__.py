@@ -8,7 +8,6 @@ per-step geometry (tessellation, coverage functional, reference velocities).
 """
 
 from .scenarios import SCENARIOS, Scenario, get_scenario, scenario_names
-from .team import TeamGeometry, TeamPlanner, power_offsets_for
+from .team import TeamGeometry, TeamPlanner
 
-__all__ = ["Scenario", "SCENARIOS", "get_scenario", "scenario_names", "TeamGeometry", "TeamPlanner",
-           "power_offsets_for"]
+__all__ = ["Scenario", "SCENARIOS", "get_scenario", "scenario_names", "TeamGeometry", "TeamPlanner"]

@@ -48,23 +48,12 @@ from typing import Sequence
 
 import numpy as np
 
+from ..exploration import power_offsets
 from ..geometry import CellMoments, GridSpace, Tessellation, cell_moments, geodesic_voronoi, lloyd_velocity
 
-__all__ = ["TeamGeometry", "TeamPlanner", "power_offsets_for"]
+__all__ = ["TeamGeometry", "TeamPlanner"]
 
 LN2 = math.log(2.0)
-
-
-def power_offsets_for(radii: Sequence[float], scale: float) -> np.ndarray:
-    """``c_k = scale * (R_max^2 - R_k^2)``: sensor radii as power offsets (all >= 0).
-
-    Examples
-    --------
-    >>> power_offsets_for([2.0, 4.0], 0.01).tolist()
-    [0.12, 0.0]
-    """
-    r = np.asarray(radii, dtype=float)
-    return scale * (r.max() ** 2 - r ** 2)
 
 
 @dataclass(frozen=True)
@@ -151,7 +140,7 @@ class TeamPlanner:
         scale = 1.0 if task == "coverage" else self.eps_zeta
         self.offsets = None
         if self.radii is not None and len(set(self.radii)) > 1:
-            self.offsets = power_offsets_for(self.radii, scale)
+            self.offsets = power_offsets(self.radii, scale)
         self._cos, self._sin = math.cos(self.origin[2]), math.sin(self.origin[2])
         self._key = (self.shape, self.resolution, self.origin, task, self.radii, self.tau, self.eps_phi,
                      self.eps_zeta, self.occupied_threshold)
