@@ -125,9 +125,11 @@ class CoverageParallelEnv(ParallelEnv):
         self.render_mode = render_mode
         self._init_args = (scenario, render_mode, overrides)
         s = self.spec_
-        occ = load_map(s.map, keep_largest=True)
+        extra = {} if s.free_thresh is None else {"free_thresh": s.free_thresh}
+        occ = load_map(s.map, keep_largest=True, exclude_border=s.exclude_border, **extra)
         coarse = s.cell_size is not None and s.cell_size > occ.resolution * (1 + 1e-9)
-        config = SceneConfig(wall_cell_size=s.cell_size if coarse else None)
+        config = SceneConfig(wall_cell_size=s.cell_size if coarse else None,
+                             exclude_border=s.exclude_border)
         radii = s.radii()
         robots = [RobotConfig(lidar_range=r, lidar_rays=s.lidar_rays) for r in radii]
         self.sim = MultiRobotSim(occ, n_robots=s.n_robots, robots=robots, config=config, seed=0,

@@ -268,7 +268,24 @@ class GeodesicLloydPolicy:
         rob.field_age += 1
         if rob.field_age > 40:  # walls seen since: refresh the path
             self._plan(rob, occ, geo)
+        if not self._reachable(rob, p):  # the target or the way there got walled off
+            self._blacklist(rob, geo)
+            if not self._retarget(a, k, rob, geo, p, occ, frontier):
+                rob.mode = "lloyd"
+                return self._law(u, k)
         return self._descend(rob, p, k)
+
+    def _reachable(self, rob: _Robot, p) -> bool:
+        """Whether the target's distance field reaches the robot's cell (or a neighbour)."""
+        if rob.to_target is None:
+            return False
+        ci, cj = int(p[0] // self.h), int(p[1] // self.h)
+        nx, ny = self.shape
+        index = self.planner.space._index
+        i0, i1, j0, j1 = max(ci - 1, 0), min(ci + 2, nx), max(cj - 1, 0), min(cj + 2, ny)
+        vv = index[i0:i1, j0:j1].ravel()
+        vv = vv[vv >= 0]
+        return bool(vv.size) and bool(np.isfinite(rob.to_target[vv]).any())
 
     def _blacklist(self, rob: _Robot, geo: TeamGeometry) -> None:
         c = geo.space.coords

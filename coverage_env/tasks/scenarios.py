@@ -32,7 +32,7 @@ Examples
 >>> get_scenario("office_exploration", n_robot=2)
 Traceback (most recent call last):
 ...
-ValueError: unknown scenario option 'n_robot'; valid options: cell_size, collision_penalty, eps_phi, eps_zeta, explore_done, external, lidar_rays, map, max_cycles, n_robots, obs_layout, occupied_threshold, p_hit, p_miss, render_size, rest_steps, rest_tol, sensor_radius, tau, tau_prime, window
+ValueError: unknown scenario option 'n_robot'; valid options: cell_size, collision_penalty, eps_phi, eps_zeta, exclude_border, explore_done, external, free_thresh, lidar_rays, map, max_cycles, n_robots, obs_layout, occupied_threshold, p_hit, p_miss, render_size, rest_steps, rest_tol, sensor_radius, tau, tau_prime, window
 """
 
 from __future__ import annotations
@@ -88,6 +88,10 @@ class Scenario:
         Exploration is done (the episode terminates) when this fraction of the truly free,
         reachable cells is explored.  Not 1: on the office a strip of 15 cells (0.02 %)
         beside one wall was crossed by no ray in 900 steps of the reference policy (seed 0).
+    free_thresh, exclude_border : float or None, bool
+        Map loading (see :func:`coverage_env.maps.load_map`): override the YAML's
+        ``free_thresh`` (Levine Hall needs 0.1: its outside is light grey), and ignore free
+        space touching the map's edge when keeping the largest free component.
     render_size : int
         Height in pixels of each half of the ``rgb_array`` frame.
     """
@@ -116,6 +120,8 @@ class Scenario:
     rest_tol: float = 0.05
     rest_steps: int = 10
     explore_done: float = 0.999
+    free_thresh: float | None = None
+    exclude_border: bool = False
     render_size: int = 360
     _fixed: tuple = field(default=("name", "version", "description", "task"), repr=False, compare=False)
 
