@@ -173,7 +173,51 @@ def main(argv: list[str] | None = None) -> None:
         default = av if space.direction == "path_average" else fe
         print(f"  {name:<40} {fe:>10.2f} {av:>9.2f} {pw:>8.2f} {ref:>8.2f} {ref / default:>6.1f}")
     print("  (ratio: scipy route / ours with the space's default directions)")
+    _reweighted(args.repeat)
     _scaling(max(5, args.repeat // 3), args.quick)
+
+
+def mid_exploration(seed: int = 0):
+    """The office mid-exploration, as the env sees it: the whole 284 x 333 grid as the base
+    (unknown cells may be free), the left half of the floor explored (zeta = eps_zeta), a
+    partly observed band 1 m wide with entropy varying cell by cell, the rest unseen
+    (ln 2), and the walls of the explored half blocked (believed occupied)."""
+    from coverage_env.maps import load_map
+
+    office = load_map("office")
+    nx, ny = office.shape
+    base = GridSpace.plane(np.ones((nx, ny), bool), office.resolution)
+    rng = np.random.default_rng(seed)
+    x = (np.arange(nx) + 0.5) * office.resolution
+    mid = float(np.median(x))
+    e = np.where(x < mid, 0.01, np.log(2))[:, None] * np.ones((1, ny))
+    band = np.abs(x - mid) < 0.5
+    e[band] = rng.uniform(0.1, np.log(2), (band.sum(), ny))
+    zeta = np.where(e < 0.1, 1e-2, e)
+    blocked = ~office.free & (x < mid + 0.5)[:, None]
+    free_office = GridSpace.plane(office.free, office.resolution)
+    sites = _free_points(free_office, [[0.2, 0.2], [0.8, 0.2], [0.25, 0.8], [0.8, 0.85]])
+    return free_office, base, zeta, blocked, sites
+
+
+def _reweighted(repeat: int) -> None:
+    print("\nexploration step (office mid-exploration: 4 robots, half explored, seen walls blocked):")
+    office, base, zeta, blocked, sites = mid_exploration()
+
+    def step():
+        view = base.reweighted(zeta, blocked)
+        return coverage_gradient(view, geodesic_voronoi(view, sites))
+
+    view_ms = time_call(lambda: base.reweighted(zeta, blocked), repeat)
+    unweighted = time_call(_ours(office, sites), repeat)
+    weighted = time_call(step, repeat)
+    offsets = 1e-2 * (25.0 - np.array([2.5, 4.0, 3.0, 5.0]) ** 2)
+    power = time_call(lambda: coverage_gradient(base.reweighted(zeta, blocked),
+                                                geodesic_voronoi(base.reweighted(zeta, blocked), sites, offsets)), repeat)
+    print(f"  building the view (zeta, blocked)          {view_ms:8.2f} ms  (budget: well under 1 ms)")
+    print(f"  unweighted office (86,746 free cells)      {unweighted:8.2f} ms")
+    print(f"  view + tessellation + gradient (94,572)    {weighted:8.2f} ms  = {weighted / unweighted:.2f}x (budget 1.3x)")
+    print(f"  the same with power cells (radii 2.5-5 m)  {power:8.2f} ms")
 
 
 if __name__ == "__main__":
