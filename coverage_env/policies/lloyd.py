@@ -49,11 +49,10 @@ from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import ndimage
 
-from ..geometry import geodesic_voronoi
 from ..tasks import TeamGeometry, TeamPlanner
 from .control import WallGuard, unicycle_command
+from .navigation import ConfigurationSpace, carrot
 
 __all__ = ["GeodesicLloydPolicy"]
 
@@ -122,23 +121,19 @@ class GeodesicLloydPolicy:
         self.max_linear = np.asarray(env.max_linear, float)
         self.max_angular = np.asarray(env.max_angular, float)
         self.guard = WallGuard(grid.shape, grid.resolution, env.body_radius)
-        self.body_radius = float(env.body_radius)
         self.gain, self.u_min = float(gain), float(u_min)
         self.commit_steps, self.stuck_steps = int(commit_steps), int(stuck_steps)
         self.stuck_distance, self.claim_radius = float(stuck_distance), float(claim_radius)
-        self.margin, self.blacklist_radius = float(margin), float(blacklist_radius)
+        self.blacklist_radius = float(blacklist_radius)
         self.pressed_ratio, self.pressed_steps = float(pressed_ratio), int(pressed_steps)
-        r = max(1, int(round(lookahead / self.h)))
-        di, dj = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="ij")
-        inside = di ** 2 + dj ** 2 <= r * r
-        self._disc = (di[inside], dj[inside])
+        self.cspace = ConfigurationSpace(grid.shape, grid.resolution, env.body_radius, margin=margin,
+                                         lookahead=lookahead)
         self.reset()
 
     def reset(self) -> None:
         """Forget the episode's state (call after ``env.reset``)."""
         self._robots = {a: _Robot() for a in self.agents}
         self._t = 0
-        self._cspace = None  # (step, blocked mask) of the configuration space, once per step
         self.last_geometry: TeamGeometry | None = None
 
     # ------------------------------------------------------------------ the step
@@ -198,7 +193,7 @@ class GeodesicLloydPolicy:
         the mean first-edge direction points into it) drives along the map to the reachable
         vertex of its cell nearest the law's goal ``p + u``, then hands back to the law."""
         if rob.mode == "goto":
-            reached = float(np.linalg.norm(geo.space.coords[rob.target] - p)) < 0.2
+            reached = float(np.linalg.norm(self.cspace.base.coords[rob.target] - p)) < 0.2
             if reached or self._t >= rob.until or self._stuck(rob):
                 rob.mode = "lloyd"
                 rob.pressed = 0
@@ -210,10 +205,11 @@ class GeodesicLloydPolicy:
                 return self._descend(rob, p, k)
         if rob.pressed >= self.pressed_steps:
             nav = self._nav_space(occ, geo)
-            ok = (geo.tess.owner == k) & ~nav.blocked
+            cells = geo.space._flat                    # the tessellation's vertices as grid cells
+            ok = (geo.tess.owner == k) & ~nav.blocked[cells]
             if ok.any():
                 d = np.linalg.norm(geo.space.coords - (p + u), axis=1)
-                rob.target = int(np.argmin(np.where(ok, d, np.inf)))
+                rob.target = int(cells[np.argmin(np.where(ok, d, np.inf))])
                 self._plan(rob, occ, geo)
                 rob.mode = "goto"
                 rob.until = self._t + self.commit_steps
@@ -279,16 +275,14 @@ class GeodesicLloydPolicy:
         """Whether the target's distance field reaches the robot's cell (or a neighbour)."""
         if rob.to_target is None:
             return False
-        ci, cj = int(p[0] // self.h), int(p[1] // self.h)
+        ci, cj = self.cspace.cell(p)
         nx, ny = self.shape
-        index = self.planner.space._index
         i0, i1, j0, j1 = max(ci - 1, 0), min(ci + 2, nx), max(cj - 1, 0), min(cj + 2, ny)
-        vv = index[i0:i1, j0:j1].ravel()
-        vv = vv[vv >= 0]
-        return bool(vv.size) and bool(np.isfinite(rob.to_target[vv]).any())
+        near = rob.to_target.reshape(self.shape)[i0:i1, j0:j1]
+        return bool(np.isfinite(near).any())
 
     def _blacklist(self, rob: _Robot, geo: TeamGeometry) -> None:
-        c = geo.space.coords
+        c = self.cspace.base.coords
         near = np.linalg.norm(c - c[rob.target], axis=1) < self.blacklist_radius
         rob.blacklist = near if rob.blacklist is None else rob.blacklist | near
 
@@ -304,7 +298,7 @@ class GeodesicLloydPolicy:
         if rob.blacklist is not None:
             cand &= ~rob.blacklist
         claimed = np.zeros_like(cand)
-        coords = geo.space.coords
+        coords = self.cspace.base.coords
         for b, other in self._robots.items():
             if b != a and other.mode == "goto" and other.target >= 0:
                 claimed |= np.linalg.norm(coords - coords[other.target], axis=1) < self.claim_radius
@@ -316,7 +310,7 @@ class GeodesicLloydPolicy:
         if own.any():
             score = np.where(own, geo.tess.distance, np.inf)
         else:
-            score = np.where(cand, geodesic_voronoi(nav, p[None]).distance, np.inf)
+            score = np.where(cand, self.cspace.distance_from(nav, p), np.inf)
         best = int(np.argmin(score))
         if not np.isfinite(score[best]):
             return False
@@ -325,56 +319,18 @@ class GeodesicLloydPolicy:
         return True
 
     def _nav_space(self, occ, geo: TeamGeometry):
-        """The configuration space: walls the team believes in, dilated by the robot's radius
-        (plus ``margin``), with the discs round the robots left open (they stand there).
-        Unit weight: paths in metres."""
-        if self._cspace is None or self._cspace[0] != self._t:
-            wall = occ > self.scenario.occupied_threshold
-            near_wall = ndimage.distance_transform_edt(~wall) * self.h < self.body_radius + self.margin
-            nx, ny = self.shape
-            ci, cj = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
-            r = int(np.ceil((self.body_radius + self.margin) / self.h))
-            for p in geo.positions:
-                i, j = int(p[0] // self.h), int(p[1] // self.h)
-                sl = (slice(max(0, i - r), i + r + 1), slice(max(0, j - r), j + r + 1))
-                disc = (ci[sl] - i) ** 2 + (cj[sl] - j) ** 2 <= r * r
-                near_wall[sl] &= ~disc | wall[sl]
-            self._cspace = (self._t, self.planner.space.reweighted(None, near_wall))
-        return self._cspace[1]
+        """The configuration space of this step (seen walls dilated by the robot's radius
+        plus ``margin``; the discs round the robots open)."""
+        return self.cspace.space(occ, geo.positions, self.scenario.occupied_threshold, key=self._t)
 
     def _plan(self, rob: _Robot, occ, geo: TeamGeometry) -> None:
         nav = self._nav_space(occ, geo)
-        if nav.blocked[rob.target]:
-            rob.to_target = None
-        else:
-            rob.to_target = geodesic_voronoi(nav, nav.coords[rob.target][None]).distance
+        rob.to_target = None if nav.blocked[rob.target] else \
+            self.cspace.distance_from(nav, self.cspace.base.coords[rob.target])
         rob.field_age = 0
 
     def _descend(self, rob: _Robot, p, k) -> np.ndarray:
-        """Velocity towards a carrot on the path: the cell within ``lookahead`` (a disc round
-        the robot) closest to the target along the map.  One neighbour cell ahead is too
-        short a lever on a 5 cm grid: its direction flips from step to step."""
+        """Velocity towards a carrot on the path to the target (:func:`carrot`)."""
         if rob.to_target is None:
             return np.zeros(2)
-        nx, ny = self.shape
-        ci, cj = int(p[0] // self.h), int(p[1] // self.h)
-        i, j = ci + self._disc[0], cj + self._disc[1]
-        ok = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
-        i, j = i[ok], j[ok]
-        index = self.planner.space._index            # cell -> vertex (-1: none)
-        vv = index[i, j]
-        vals = np.where(vv >= 0, rob.to_target[np.maximum(vv, 0)], np.inf)
-        m = int(np.argmin(vals))
-        if not np.isfinite(vals[m]):
-            return np.zeros(2)
-        ov = index[ci, cj] if (0 <= ci < nx and 0 <= cj < ny) else -1
-        own = rob.to_target[ov] if ov >= 0 else np.inf
-        if vals[m] >= own:  # at the target, or a local minimum: aim at the target itself
-            goal = self.planner.space.coords[rob.target]
-        else:
-            goal = (np.array([i[m], j[m]], float) + 0.5) * self.h
-        step = goal - p
-        n = float(np.linalg.norm(step))
-        if n < 1e-9:
-            return np.zeros(2)
-        return step / n * self.max_linear[k]
+        return carrot(rob.to_target, p, self.cspace, self.cspace.base.coords[rob.target], self.max_linear[k])

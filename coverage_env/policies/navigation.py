@@ -1,0 +1,126 @@
+"""Navigation on the team's map, shared by the reference policy and the baselines.
+
+* :class:`ConfigurationSpace` -- the cells a robot's centre may occupy: cells the team
+  believes to be walls, dilated by the robot's radius plus a margin (the discs round the
+  robots left open: they stand there), as a unit-weight view of one full-grid
+  :class:`~coverage_env.geometry.GridSpace` (paths in metres; a distance field is one
+  compiled sweep, 1-3 ms on the office map).  Cached per step.
+* :func:`carrot` -- follow a distance field: head for the cell within a disc round the
+  robot that is closest to the target along the field (one neighbouring cell ahead is too
+  short a lever on a 5 cm grid: its direction flips from step to step).
+
+Examples
+--------
+>>> import numpy as np
+>>> from coverage_env.policies.navigation import ConfigurationSpace, carrot
+>>> cs = ConfigurationSpace((40, 20), 0.1, body_radius=0.17)
+>>> occ = np.zeros((40, 20)); occ[20, :15] = 1.0              # a wall with a gap at the top
+>>> nav = cs.space(occ, [[0.5, 0.5]], threshold=0.5, key=0)
+>>> field = cs.distance_from(nav, [3.5, 0.5])                # distances to a goal behind it
+>>> v = carrot(field, np.array([0.5, 0.5]), cs, target=[3.5, 0.5], speed=0.5)
+>>> bool(v[1] > 0)                                           # round the wall: up first
+True
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage
+
+from ..geometry import GridSpace, geodesic_voronoi
+
+__all__ = ["ConfigurationSpace", "carrot"]
+
+
+class ConfigurationSpace:
+    """Configuration space of a disc robot on a grid; see the module docstring.
+
+    Parameters
+    ----------
+    shape : (int, int)
+        The planning grid.
+    resolution : float
+        Cell size, m.
+    body_radius : float
+        Robot radius, m.
+    margin : float
+        Extra clearance, m.
+    lookahead : float
+        Radius of the disc :func:`carrot` searches, m.
+    """
+
+    def __init__(self, shape, resolution: float, body_radius: float, *, margin: float = 0.05,
+                 lookahead: float = 0.35) -> None:
+        self.shape = (int(shape[0]), int(shape[1]))
+        self.h = float(resolution)
+        self.radius = float(body_radius) + float(margin)
+        self.base = GridSpace.plane(np.ones(self.shape, bool), self.h)  # vertex = i * ny + j
+        r = int(np.ceil(self.radius / self.h))
+        di, dj = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="ij")
+        keep = di ** 2 + dj ** 2 <= r * r
+        self._robot_disc = (di[keep], dj[keep])
+        r = max(1, int(round(float(lookahead) / self.h)))
+        di, dj = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="ij")
+        keep = di ** 2 + dj ** 2 <= r * r
+        self.disc = (di[keep], dj[keep])
+        self._key = None
+        self._view = None
+
+    def cell(self, p) -> tuple[int, int]:
+        """Grid cell of a chart point (clipped into the grid)."""
+        i = min(max(int(p[0] // self.h), 0), self.shape[0] - 1)
+        j = min(max(int(p[1] // self.h), 0), self.shape[1] - 1)
+        return i, j
+
+    def vertex(self, p) -> int:
+        i, j = self.cell(p)
+        return i * self.shape[1] + j
+
+    def space(self, occ: np.ndarray, positions, threshold: float, key=None):
+        """The view for walls ``occ > threshold`` and robots at chart ``positions``; the
+        previous view when ``key`` equals the previous call's (e.g. the step number)."""
+        if key is not None and key == self._key and self._view is not None:
+            return self._view
+        wall = occ > threshold
+        blocked = ndimage.distance_transform_edt(~wall) * self.h < self.radius
+        nx, ny = self.shape
+        for p in positions:
+            i, j = self.cell(p)
+            ii, jj = i + self._robot_disc[0], j + self._robot_disc[1]
+            ok = (ii >= 0) & (ii < nx) & (jj >= 0) & (jj < ny)
+            ii, jj = ii[ok], jj[ok]
+            blocked[ii, jj] &= wall[ii, jj]
+        self._view = self.base.reweighted(None, blocked)
+        self._key = key
+        return self._view
+
+    def distance_from(self, view, point) -> np.ndarray:
+        """Distance (m) along ``view`` from a chart point to every vertex (inf where
+        unreachable, everywhere when the point's cell is blocked); one sweep."""
+        point = np.asarray(point, float)
+        if view.blocked[self.vertex(point)]:
+            return np.full(view.n_vertices, np.inf)
+        return geodesic_voronoi(view, point[None], direction="first_edge").distance
+
+
+def carrot(field: np.ndarray, p: np.ndarray, cs: ConfigurationSpace, target, speed: float) -> np.ndarray:
+    """Chart velocity (``speed``) towards the cell within ``cs``'s look-ahead disc nearest the
+    target along ``field`` (distance to the target per vertex of ``cs.base``); towards the
+    target itself when no cell nearby is nearer than the robot's own; zero when nothing
+    nearby is reachable."""
+    nx, ny = cs.shape
+    ci, cj = int(p[0] // cs.h), int(p[1] // cs.h)
+    i, j = ci + cs.disc[0], cj + cs.disc[1]
+    ok = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
+    i, j = i[ok], j[ok]
+    vals = field[i * ny + j]
+    m = int(np.argmin(vals))
+    if not np.isfinite(vals[m]):
+        return np.zeros(2)
+    own = field[ci * ny + cj] if (0 <= ci < nx and 0 <= cj < ny) else np.inf
+    goal = np.asarray(target, float) if vals[m] >= own else (np.array([i[m], j[m]], float) + 0.5) * cs.h
+    step = goal - p
+    n = float(np.linalg.norm(step))
+    if n < 1e-9:
+        return np.zeros(2)
+    return step / n * speed
