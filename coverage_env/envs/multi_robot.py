@@ -232,6 +232,7 @@ class CoverageParallelEnv(ParallelEnv):
         self._tracks = [[p[:2].copy()] for p in self.sim.poses()]
         if self.belief is not None:
             self.belief.reset()
+        self._explored_key = None
         self._sense()
         geo = self._geometry()
         self._H0 = max(geo.H, 1e-300)
@@ -336,7 +337,11 @@ class CoverageParallelEnv(ParallelEnv):
     def _explored(self, geo: TeamGeometry) -> float:
         if self.belief is None:
             return 1.0
-        return explored_fraction(self.belief.entropy, self.truth_free, self.spec_.tau)
+        key = (self._t, self.belief.n_updates)  # once per step (termination and infos ask)
+        if getattr(self, "_explored_key", None) != key:
+            self._explored_key = key
+            self._explored_value = explored_fraction(self.belief.entropy, self.truth_free, self.spec_.tau)
+        return self._explored_value
 
     def explored_fraction(self) -> float:
         """Fraction of the truly free, reachable planning cells explored so far."""
