@@ -4,7 +4,8 @@
 (or ``coverage-play``) opens MuJoCo's viewer on the scenario; robot 0 is the externally
 driven robot and the others run :class:`~coverage_env.policies.GeodesicLloydPolicy`, which
 plans around it.  Keys (with the viewer focused): arrow up / down change the forward speed,
-arrow left / right the turn rate, space stops, ``R`` resets the episode.  The console prints
+arrow left / right the turn rate, space stops, ``R`` resets the episode.  The view starts
+from the scene's top-down camera (Esc or a mouse drag frees it).  The console prints
 H and the explored fraction once a second.  Without a display the command exits with a
 message (status 2) instead of failing inside the viewer.
 """
@@ -78,6 +79,8 @@ def main(argv: list[str] | None = None) -> int:
               "Headless, record a video instead: python -m coverage_env.rollout --scenario "
               f"{a.scenario}", file=sys.stderr)
         return 2
+    # MuJoCo's viewer draws through GLFW; the package defaults to EGL (off-screen) otherwise
+    os.environ.setdefault("MUJOCO_GL", "glfw")
     import mujoco.viewer
 
     import coverage_env
@@ -95,6 +98,9 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:  # no usable GL context behind the display
         print(f"coverage_env.play could not open MuJoCo's viewer: {exc}", file=sys.stderr)
         return 2
+    with viewer.lock():  # start from the scene's top-down camera (the mouse frees it)
+        viewer.cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
+        viewer.cam.fixedcamid = env.sim.scene.topdown_camera
     dt = env.sim.scene.config.control_dt
     last_print = 0.0
     with viewer:
