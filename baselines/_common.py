@@ -21,7 +21,7 @@ import numpy as np
 
 from coverage_env.policies.control import WallGuard, unicycle_command
 from coverage_env.policies.navigation import ConfigurationSpace, carrot
-from coverage_env.tasks import TeamPlanner
+from coverage_env.tasks import GridFrame
 
 LN2 = math.log(2.0)
 
@@ -56,9 +56,7 @@ class TeamPolicy:
         self.shape = tuple(int(v) for v in g.shape)
         self.h = float(g.resolution)
         self.origin = tuple(g.origin)
-        # frames only (chart <-> world); its own tessellation is never used
-        self.frames = TeamPlanner(self.shape, self.h, self.origin, task="coverage",
-                                  free=np.ones(self.shape, bool))
+        self.frames = GridFrame(self.origin)  # chart <-> world
         self.cspace = ConfigurationSpace(self.shape, self.h, float(env.body_radius), margin=margin,
                                          lookahead=lookahead)
         self.base = self.cspace.base

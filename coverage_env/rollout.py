@@ -145,17 +145,11 @@ def _final_picture(env, path: Path) -> None:
     """The final tessellation over the entropy map (the overlay alone; no GL needed)."""
     import imageio.v2 as imageio
 
-    from coverage_env.render import OverlayRenderer, caption, format_caption
+    from coverage_env.render import caption, format_caption
 
-    geo = env.geometry
-    ov = OverlayRenderer(env.sim.map, 2 * env.scenario.render_size, grid=env.grid, body_radius=env.body_radius)
-    owner = env.planner.space.to_grid(geo.tess.owner, fill=-1).astype(np.int32)
-    field = env._ent32.astype(np.float64) if env.exploration else None
-    img = ov.draw(field=field, field_range=(0.0, 1.0) if field is not None else None, owner=owner,
-                  poses=env.sim.poses(), trajectories=[np.array(t) for t in env._tracks],
-                  radii=env.radii.tolist())
+    img = env.overlay(2 * env.scenario.render_size)
     explored = env.explored_fraction() if env.exploration else None
-    imageio.imwrite(path, caption(img, format_caption(step=env._t, H=geo.H, explored=explored)))
+    imageio.imwrite(path, caption(img, format_caption(step=env._t, H=env.geometry.H, explored=explored)))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -419,22 +419,30 @@ class CoverageParallelEnv(ParallelEnv):
 
     def frame(self) -> np.ndarray:
         """The ``rgb_array`` frame: MuJoCo's top-down view beside the coverage overlay."""
-        from ..render import OverlayRenderer, SceneRenderer, caption, format_caption, hstack
+        from ..render import SceneRenderer, caption, format_caption, hstack
 
         size = self.spec_.render_size
         if self._renderer is None:
             self._renderer = SceneRenderer(self.sim.model, size, size)
+        img = hstack([self._renderer.topdown(self.sim.data), self.overlay()])
+        explored = self._explored(self.geometry) if self.exploration else None
+        return caption(img, format_caption(step=self._t, H=self.geometry.H, explored=explored))
+
+    def overlay(self, size: int | None = None) -> np.ndarray:
+        """The coverage overlay alone (no GL needed): the entropy map (exploration) or the
+        cells' tints (coverage), cell boundaries, robots, tracks and sensor radii."""
+        from ..render import OverlayRenderer
+
+        size = int(size or self.spec_.render_size)
+        if self._overlay is None or self._overlay.size != size:
             self._overlay = OverlayRenderer(self.sim.map, size, grid=self.grid, body_radius=self.body_radius)
         geo = self.geometry
         owner = self.planner.space.to_grid(geo.tess.owner, fill=-1).astype(np.int32)
         field = self._ent32.astype(np.float64) if self.exploration else None
-        over = self._overlay.draw(field=field, field_range=(0.0, 1.0) if field is not None else None,
+        return self._overlay.draw(field=field, field_range=(0.0, 1.0) if field is not None else None,
                                   owner=owner, poses=self.sim.poses(),
                                   trajectories=[np.array(t) for t in self._tracks],
                                   radii=self.radii.tolist())
-        img = hstack([self._renderer.topdown(self.sim.data), over])
-        explored = self._explored(geo) if self.exploration else None
-        return caption(img, format_caption(step=self._t, H=geo.H, explored=explored))
 
     def _render_human(self):
         if self._viewer is None:

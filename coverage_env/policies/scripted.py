@@ -30,7 +30,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
-from ..tasks import TeamPlanner
+from ..tasks import GridFrame
 from .control import WallGuard, unicycle_command
 
 __all__ = ["RoomKeeper"]
@@ -59,7 +59,7 @@ class RoomKeeper:
         self.h = float(g.resolution)
         self.free = env.truth_free
         self.radius, self.clearance = float(radius), float(clearance)
-        self.planner = TeamPlanner(g.shape, g.resolution, g.origin, task="coverage", free=self.free)
+        self.planner = GridFrame(g.origin)
         self.guard = WallGuard(g.shape, g.resolution, env.body_radius)
         self.max_linear = float(env.max_linear[robot])
         self.max_angular = float(env.max_angular[robot])

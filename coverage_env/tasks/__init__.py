@@ -8,6 +8,6 @@ per-step geometry (tessellation, coverage functional, reference velocities).
 """
 
 from .scenarios import SCENARIOS, Scenario, get_scenario, scenario_names
-from .team import TeamGeometry, TeamPlanner
+from .team import GridFrame, TeamGeometry, TeamPlanner
 
-__all__ = ["Scenario", "SCENARIOS", "get_scenario", "scenario_names", "TeamGeometry", "TeamPlanner"]
+__all__ = ["Scenario", "SCENARIOS", "get_scenario", "scenario_names", "GridFrame", "TeamGeometry", "TeamPlanner"]

@@ -51,9 +51,38 @@ import numpy as np
 from ..exploration import power_offsets
 from ..geometry import CellMoments, GridSpace, Tessellation, cell_moments, geodesic_voronoi, lloyd_velocity
 
-__all__ = ["TeamGeometry", "TeamPlanner"]
+__all__ = ["GridFrame", "TeamGeometry", "TeamPlanner"]
 
 LN2 = math.log(2.0)
+
+
+class GridFrame:
+    """The chart of a planning grid: metres from its lower-left corner, axes along the grid.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> f = GridFrame((1.0, 2.0, np.pi / 2))
+    >>> f.to_chart([1.0, 3.0]).round(6).tolist(), f.to_world([1.0, 0.0]).round(6).tolist()
+    ([1.0, 0.0], [1.0, 3.0])
+    """
+
+    def __init__(self, origin: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
+        self.origin = tuple(float(v) for v in origin) + (0.0,) * (3 - len(origin))
+        self._cos, self._sin = math.cos(self.origin[2]), math.sin(self.origin[2])
+
+    def to_chart(self, world) -> np.ndarray:
+        """World ``(..., 2)`` -> chart (the grid's local frame), float64."""
+        p = np.asarray(world, dtype=np.float64)[..., :2] - np.asarray(self.origin[:2])
+        c, s = self._cos, self._sin
+        return np.stack([c * p[..., 0] + s * p[..., 1], -s * p[..., 0] + c * p[..., 1]], axis=-1)
+
+    def to_world(self, chart, *, vector: bool = False) -> np.ndarray:
+        """Chart ``(..., 2)`` -> world (a direction with ``vector=True``)."""
+        p = np.asarray(chart, dtype=np.float64)
+        c, s = self._cos, self._sin
+        out = np.stack([c * p[..., 0] - s * p[..., 1], s * p[..., 0] + c * p[..., 1]], axis=-1)
+        return out if vector else out + np.asarray(self.origin[:2])
 
 
 @dataclass(frozen=True)
@@ -92,7 +121,7 @@ class TeamGeometry:
     positions: np.ndarray
 
 
-class TeamPlanner:
+class TeamPlanner(GridFrame):
     """Builds a :class:`TeamGeometry` from observed maps and positions.
 
     Parameters
@@ -120,9 +149,9 @@ class TeamPlanner:
                  eps_zeta: float = 1e-2, occupied_threshold: float = 0.8) -> None:
         if task not in ("coverage", "exploration"):
             raise ValueError(f"task must be 'coverage' or 'exploration', got {task!r}")
+        super().__init__(origin)
         self.shape = (int(shape[0]), int(shape[1]))
         self.resolution = float(resolution)
-        self.origin = tuple(float(v) for v in origin) + (0.0,) * (3 - len(origin))
         self.task = task
         self.tau, self.eps_phi, self.eps_zeta = float(tau), float(eps_phi), float(eps_zeta)
         self.occupied_threshold = float(occupied_threshold)
@@ -141,23 +170,8 @@ class TeamPlanner:
         self.offsets = None
         if self.radii is not None and len(set(self.radii)) > 1:
             self.offsets = power_offsets(self.radii, scale)
-        self._cos, self._sin = math.cos(self.origin[2]), math.sin(self.origin[2])
         self._key = (self.shape, self.resolution, self.origin, task, self.radii, self.tau, self.eps_phi,
                      self.eps_zeta, self.occupied_threshold)
-
-    # ------------------------------------------------------------------ frames
-    def to_chart(self, world) -> np.ndarray:
-        """World ``(..., 2)`` -> chart (the grid's local frame), float64."""
-        p = np.asarray(world, dtype=np.float64)[..., :2] - np.asarray(self.origin[:2])
-        c, s = self._cos, self._sin
-        return np.stack([c * p[..., 0] + s * p[..., 1], -s * p[..., 0] + c * p[..., 1]], axis=-1)
-
-    def to_world(self, chart, *, vector: bool = False) -> np.ndarray:
-        """Chart ``(..., 2)`` -> world (a direction with ``vector=True``)."""
-        p = np.asarray(chart, dtype=np.float64)
-        c, s = self._cos, self._sin
-        out = np.stack([c * p[..., 0] - s * p[..., 1], s * p[..., 0] + c * p[..., 1]], axis=-1)
-        return out if vector else out + np.asarray(self.origin[:2])
 
     # ------------------------------------------------------------------ the step
     def __call__(self, positions, entropy: np.ndarray | None = None,
