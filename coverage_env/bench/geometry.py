@@ -208,15 +208,21 @@ def _reweighted(repeat: int) -> None:
         view = base.reweighted(zeta, blocked)
         return coverage_gradient(view, geodesic_voronoi(view, sites))
 
+    def same_vertices():  # the weight on the office's own free cells: the sweep's overhead alone
+        view = office.reweighted(zeta, blocked)
+        return coverage_gradient(view, geodesic_voronoi(view, sites))
+
     view_ms = time_call(lambda: base.reweighted(zeta, blocked), repeat)
     unweighted = time_call(_ours(office, sites), repeat)
     weighted = time_call(step, repeat)
+    same = time_call(same_vertices, repeat)
     offsets = 1e-2 * (25.0 - np.array([2.5, 4.0, 3.0, 5.0]) ** 2)
     power = time_call(lambda: coverage_gradient(base.reweighted(zeta, blocked),
                                                 geodesic_voronoi(base.reweighted(zeta, blocked), sites, offsets)), repeat)
     print(f"  building the view (zeta, blocked)          {view_ms:8.2f} ms  (budget: well under 1 ms)")
     print(f"  unweighted office (86,746 free cells)      {unweighted:8.2f} ms")
     print(f"  view + tessellation + gradient (94,572)    {weighted:8.2f} ms  = {weighted / unweighted:.2f}x (budget 1.3x)")
+    print(f"  the same on the 86,746 free cells only     {same:8.2f} ms  = {same / unweighted:.2f}x (the weight's own cost)")
     print(f"  the same with power cells (radii 2.5-5 m)  {power:8.2f} ms")
 
 

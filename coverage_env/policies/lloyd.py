@@ -125,6 +125,10 @@ class GeodesicLloydPolicy:
         self.commit_steps, self.stuck_steps = int(commit_steps), int(stuck_steps)
         self.stuck_distance, self.claim_radius = float(stuck_distance), float(claim_radius)
         self.blacklist_radius = float(blacklist_radius)
+        r = int(np.ceil(self.claim_radius / self.h))
+        di, dj = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="ij")
+        inside = (di * self.h) ** 2 + (dj * self.h) ** 2 < self.claim_radius ** 2
+        self._claim_disc = (di[inside], dj[inside])
         self.pressed_ratio, self.pressed_steps = float(pressed_ratio), int(pressed_steps)
         self.cspace = ConfigurationSpace(grid.shape, grid.resolution, env.body_radius, margin=margin,
                                          lookahead=lookahead)
@@ -297,11 +301,16 @@ class GeodesicLloydPolicy:
         cand = frontier.get().ravel() & ~nav.blocked
         if rob.blacklist is not None:
             cand &= ~rob.blacklist
-        claimed = np.zeros_like(cand)
-        coords = self.cspace.base.coords
+        claimed = np.zeros(self.shape, bool)
+        nx, ny = self.shape
+        ci, cj = self._claim_disc
         for b, other in self._robots.items():
             if b != a and other.mode == "goto" and other.target >= 0:
-                claimed |= np.linalg.norm(coords - coords[other.target], axis=1) < self.claim_radius
+                ti, tj = divmod(other.target, ny)   # a disc window round the claimed target
+                i, j = ti + ci, tj + cj
+                ok = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
+                claimed[i[ok], j[ok]] = True
+        claimed = claimed.ravel()
         if (cand & ~claimed).any():
             cand &= ~claimed
         if not cand.any():

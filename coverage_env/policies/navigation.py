@@ -65,6 +65,8 @@ class ConfigurationSpace:
         self.disc = (di[keep], dj[keep])
         self._key = None
         self._view = None
+        self._walls = None
+        self._dilated = None
 
     def cell(self, p) -> tuple[int, int]:
         """Grid cell of a chart point (clipped into the grid)."""
@@ -82,7 +84,11 @@ class ConfigurationSpace:
         if key is not None and key == self._key and self._view is not None:
             return self._view
         wall = occ > threshold
-        blocked = ndimage.distance_transform_edt(~wall) * self.h < self.radius
+        if self._walls is not None and np.array_equal(wall, self._walls):
+            blocked = self._dilated.copy()  # believed walls change slowly: one transform each
+        else:
+            blocked = ndimage.distance_transform_edt(~wall) * self.h < self.radius
+            self._walls, self._dilated = wall, blocked.copy()
         nx, ny = self.shape
         for p in positions:
             i, j = self.cell(p)
