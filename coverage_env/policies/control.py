@@ -46,7 +46,8 @@ class WallGuard:
     ``slide``: the component of the velocity that points into the nearest wall within
     ``slide_radius`` of the robot's centre is removed (the robot slides along walls instead
     of pressing into them, the failure of the literal Lloyd law next to obstacles);
-    ``govern``: the speed is capped by the clearance ahead (within ``cone`` of the heading).
+    ``govern``: the speed is capped by the clearance ahead (within ``cone`` of the heading);
+    teammates (given as positions) are slid past like walls.
 
     Parameters
     ----------
@@ -79,13 +80,24 @@ class WallGuard:
         centres = (np.column_stack([i[wall], j[wall]]) + 0.5) * self.h
         return centres - p
 
-    def apply(self, v_chart: np.ndarray, p_chart: np.ndarray, occ: np.ndarray) -> np.ndarray:
-        """The guarded chart velocity."""
+    def apply(self, v_chart: np.ndarray, p_chart: np.ndarray, occ: np.ndarray,
+              others: np.ndarray | None = None) -> np.ndarray:
+        """The guarded chart velocity.  ``others``: chart positions of the other robots,
+        which no occupancy map shows (their returns are not walls): the component towards
+        any of them closer than two bodies plus ``slide_radius - body`` is removed too."""
+        v = np.asarray(v_chart, dtype=float).copy()
+        if others is not None and len(others):
+            rel = np.asarray(others, float) - p_chart
+            dist = np.linalg.norm(rel, axis=1)
+            for k in np.flatnonzero(dist < self.body + self.slide_radius):
+                n = rel[k] / max(dist[k], 1e-9)
+                into = float(v @ n)
+                if into > 0:
+                    v -= into * n
         off = self._walls_near(occ, p_chart)
         if off.shape[0] == 0:
-            return v_chart
+            return v
         dist = np.linalg.norm(off, axis=1) - 0.5 * self.h   # to the cell's near side, roughly
-        v = v_chart.astype(float).copy()
         k = int(np.argmin(dist))
         if dist[k] < self.slide_radius:
             n = off[k] / max(np.linalg.norm(off[k]), 1e-9)

@@ -175,7 +175,7 @@ class GeodesicLloydPolicy:
             else:
                 v_chart = self._cover(k, rob, geo, u, p, occ)
             wanted = float(np.linalg.norm(v_chart))
-            v_chart = self.guard.apply(v_chart, p, occ)
+            v_chart = self.guard.apply(v_chart, p, occ, np.delete(geo.positions, k, axis=0))
             # the law pressing into a wall (density behind it that no robot can reach)
             pressed = (rob.mode == "lloyd" and wanted > 0.05
                        and float(np.linalg.norm(v_chart)) < self.pressed_ratio * wanted)
