@@ -42,6 +42,9 @@ def test_office_exploration_converges_within_the_episode():
     assert last["explored_fraction"] >= env.scenario.explore_done
     assert last["sim_failure"] == 0.0
     assert last["H"] < first["H"]
+    # measured 0 robot-steps in contact on seeds 0-2 since the guard slides past teammates
+    # (28 before on seed 0); a few grazes would not be a behaviour change
+    assert env._collisions_total.sum() < 10
 
 
 def test_l_shape_coverage_reaches_rest_near_the_point_robot_lloyd_optimum():
@@ -141,3 +144,23 @@ def test_team_planner_blocks_believed_walls_but_never_a_robots_cell():
     assert g.tess.owner[5 * 30 + 5] == 0                  # its own cell stays in the graph
     left = (np.arange(40) < 20)[:, None] & np.ones(shape, bool)
     assert np.all(g.tess.owner[left.ravel() & ~wall.ravel()] == 0)   # the wall splits the grid
+
+
+def test_wall_guard_slides_past_teammates_and_walls():
+    from coverage_env.policies.control import WallGuard
+
+    g = WallGuard((40, 40), 0.05, body_radius=0.17)
+    free = np.zeros((40, 40), np.float32)
+    p = np.array([1.0, 1.0])
+    # a teammate 0.4 m ahead: the component towards it goes, the sideways part stays
+    v = g.apply(np.array([0.3, 0.1]), p, free, others=np.array([[1.4, 1.0]]))
+    assert v[0] == pytest.approx(0.0, abs=1e-12) and v[1] == pytest.approx(0.1)
+    # moving away from it is untouched; a teammate far away changes nothing
+    np.testing.assert_allclose(g.apply(np.array([-0.3, 0.1]), p, free, others=np.array([[1.4, 1.0]])), [-0.3, 0.1])
+    np.testing.assert_allclose(g.apply(np.array([0.3, 0.1]), p, free, others=np.array([[1.9, 1.0]])), [0.3, 0.1])
+    # a wall 0.2 m ahead (x): the push into it goes (what remains is a slide along the wall,
+    # the normal taken towards the nearest wall cell's centre, a little off the x axis)
+    wall = free.copy()
+    wall[24, :] = 1.0
+    v = g.apply(np.array([0.3, 0.0]), p, wall)
+    assert v[0] < 0.01
