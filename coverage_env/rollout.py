@@ -10,7 +10,8 @@ for one episode and writes, in ``--out``:
 - ``{scenario}_seed{seed}.json``: H and the explored fraction at every step,
 
 and prints the final ``H``, ``H / H_0``, the explored fraction and the steps to 90 / 95 / 99 %
-explored.  ``--no-video`` skips the frames (rendering on a CPU-only machine costs about as
+explored.  ``--map PATH --cell-size 0.2`` runs the scenario on another map (a ROS map
+YAML; ``--free-thresh`` overrides its threshold).  ``--no-video`` skips the frames (rendering on a CPU-only machine costs about as
 much as the simulation); ``--every N`` keeps every N-th frame.  On the heterogeneous scenario
 robot 0 is driven by the scripted :class:`~coverage_env.policies.RoomKeeper`.
 
@@ -164,10 +165,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-video", action="store_true", help="skip the MP4")
     p.add_argument("--every", type=int, default=1, help="keep every N-th frame")
     p.add_argument("--size", type=int, default=None, help="frame height of each half, px")
+    p.add_argument("--map", default=None, help="another map: a built-in name or a ROS map YAML")
+    p.add_argument("--cell-size", type=float, default=None, help="planning-grid cell, m")
+    p.add_argument("--free-thresh", type=float, default=None, help="override the map YAML's free_thresh")
     a = p.parse_args(argv)
+    extra = {k: v for k, v in (("map", a.map), ("cell_size", a.cell_size), ("free_thresh", a.free_thresh))
+             if v is not None}
     try:
         r = rollout(a.scenario, seed=a.seed, out=a.out, max_cycles=a.max_cycles, video=not a.no_video,
-                    every=a.every, size=a.size)
+                    every=a.every, size=a.size, **extra)
     except ValueError as exc:
         p.error(str(exc))
     print(f"{r['scenario']} seed {r['seed']}: {r['steps']} steps, {r['ms_per_step']:.1f} ms/step")
