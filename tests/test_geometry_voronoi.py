@@ -145,14 +145,6 @@ def _chart(kind, rng, connectivity):
     return s, ref
 
 
-def _in_cone(vectors, z):
-    """Whether ``z`` is a non-negative combination of ``vectors`` (rows), to rounding."""
-    from scipy.optimize import nnls
-
-    _, res = nnls(np.asarray(vectors, float).T, np.asarray(z, float))
-    return res <= 1e-9 * max(1.0, np.linalg.norm(z))
-
-
 @settings(max_examples=80, deadline=None)
 @given(
     seed=st.integers(0, 2**31 - 1),
@@ -169,10 +161,9 @@ def test_power_cells_match_an_independent_reference(seed, kind, n, connectivity,
     seed stencil), a heapq Dijkstra per robot and the argmin of ``d^2 + c_k``.
 
     Directions: ``first_edge`` must be the first edge of one of the owner's shortest paths;
-    ``path_average`` must be the path-count-weighted mean of all of them for equal offsets.
-    With distinct offsets the power sweep's average is only a mean over some of them (see
-    ``test_power_sweep_path_average_misses_paths_through_another_robots_pending_label``),
-    so there it must lie in the cone of the owner's shortest-path first edges.
+    ``path_average`` must be the path-count-weighted mean of all of them, with equal offsets
+    or distinct ones (see
+    ``test_power_sweep_path_average_counts_paths_through_another_robots_pending_label``).
     Tolerances: 1e-9 relative is rounding (distances are sums of a few hundred edges);
     ties are what the package calls ties.
     """
@@ -214,7 +205,7 @@ def test_power_cells_match_an_independent_reference(seed, kind, n, connectivity,
         if direction == "first_edge":
             err = np.linalg.norm(vec[c > 0] - t.direction[q], axis=1).min()
             assert err < 1e-9, (q, t.direction[q], vec[c > 0])
-        elif offsets_kind == "equal" or n == 1:
+        else:  # the path-count mean, with equal offsets or not
             z = c @ vec / c.sum()
             nz = np.sqrt(z @ g @ z)
             assert t.coherence[q] == pytest.approx(nz, abs=1e-9)
@@ -222,21 +213,17 @@ def test_power_cells_match_an_independent_reference(seed, kind, n, connectivity,
                 np.testing.assert_allclose(t.direction[q], z / nz, atol=1e-9, err_msg=str(q))
             else:
                 assert np.all(t.direction[q] == 0)
-        else:
-            assert _in_cone(vec[c > 0], t.direction[q]), (q, t.direction[q], vec[c > 0])
         if np.any(t.direction[q] != 0):
             assert t.direction[q] @ g @ t.direction[q] == pytest.approx(1.0, abs=1e-9)
 
 
-@pytest.mark.xfail(strict=True, reason="known gap: the power sweep's path average drops tight "
-                   "paths of a robot whose label is not the vertex's pending one")
-def test_power_sweep_path_average_misses_paths_through_another_robots_pending_label():
+def test_power_sweep_path_average_counts_paths_through_another_robots_pending_label():
     """Two robots, robot 0 nearer but robot 1 stronger (c_1 < c_0): vertex (6, 11) is robot
     1's, reached by two shortest paths that leave west and north-west.  The documented
-    path average is their mean; the sweep keeps one (the pending label of each vertex on
-    the way belongs to robot 0, so robot 1's tight arrivals are separate labels and the
-    later one is dropped).  Strict: when the sweep is fixed this starts passing and fails
-    as XPASS -- then drop the marker and the cone fallback in the test above."""
+    path average is their mean.  The pending label of each vertex on the way belongs to
+    robot 0, so robot 1's tight arrivals used to be separate labels and the later one was
+    dropped (this was a strict xfail); each robot's live label per vertex now collects
+    them."""
     free = np.ones((13, 12), bool)
     s = GridSpace.plane(free, cell_size=1.0)
     ref = RefGraph(free, (0, 0), (13, 12), lambda p: np.eye(2))

@@ -59,11 +59,11 @@ _TWO64 = 18446744073709551616.0  # 2**64
 # count, summed direction (x, y), count exponent -- the layout both sweeps share.
 _OD, _SD, _OW, _SK = 0, 1, 2, 3
 _AC, _AX, _AY, _AE = 0, 1, 2, 3
-# label record: ld distance; li vertex, robot, first-edge code; la count, exponent, direction.
+# label record: ld distance; li vertex, robot, first-edge code; la count, direction, exponent.
 # The first-edge code indexes ``dirs``: ``s * (K + 1) + j`` for slot j out of seed s, then
 # ``S * (K + 1) + s`` for seed s itself (a root label).
 _LV, _LK, _LF = 0, 1, 2
-_LC, _LE, _LX, _LY = 0, 1, 2, 3  # columns of ``la``
+_LC, _LX, _LY, _LE = 0, 1, 2, 3  # columns of ``la``: the layout ``_accumulate`` adds to
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -125,7 +125,7 @@ def power_voronoi_sweep(
     nbuckets,  # int64, a power of two
     pidx,  # (N,) int64 padded index of each vertex (output order)
     vs,  # scratch (Np, 4) float64 per-vertex records
-    av,  # scratch (Np, 4) float64 pending labels' path-average accumulators
+    kl,  # scratch (Np, >= n) int32 live label of each robot at each vertex (the one kd records)
     pdir,  # scratch (Np, 2) float64
     ld,  # scratch (capacity,) float64 label distance
     li,  # scratch (capacity, 3) int32 label vertex, robot, first-edge code
@@ -205,14 +205,10 @@ def power_voronoi_sweep(
         bq[pos, bn[pos]] = node
         bn[pos] += 1
         live += 1
+        kl[w, seed_k[s]] = node
         if replace:
             vs[w, _SK] = kf
             vs[w, _SD] = nd
-            if average:
-                av[w, _AC] = 1.0
-                av[w, _AX] = dirs[root0 + s, 0]
-                av[w, _AY] = dirs[root0 + s, 1]
-                av[w, _AE] = 0.0
 
     pops = 0
     while live > 0:
@@ -249,17 +245,11 @@ def power_voronoi_sweep(
                 if sd <= d and (sp < p or (sp == p and sk < kf)):
                     continue
             pops += 1
-            if average:
-                if sk == kf and vs[v, _SD] == d:
-                    c = av[v, _AC]
-                    e = av[v, _AE]
-                    sx = av[v, _AX]
-                    sy = av[v, _AY]
-                else:
-                    c = la[node, _LC]
-                    e = la[node, _LE]
-                    sx = la[node, _LX]
-                    sy = la[node, _LY]
+            if average:  # every tight path of this robot has been added to its label
+                c = la[node, _LC]
+                e = la[node, _LE]
+                sx = la[node, _LX]
+                sy = la[node, _LY]
             else:
                 c = 1.0
                 e = 0.0
@@ -349,8 +339,10 @@ def power_voronoi_sweep(
                 # this, a robot that is neither w's owner nor its pending label would
                 # push one label per path: billions where offsets are large against d)
                 if nd >= kd[w, k] - tol * nd:
-                    if average and sk == kf and abs(nd - vs[w, _SD]) <= tol * nd:
-                        _accumulate(av, w, _AC, cc, ce, csx, csy)
+                    # a tie: one more shortest path to this robot's live label at w (still
+                    # queued: every tight predecessor lies in an earlier bucket)
+                    if average and abs(nd - kd[w, k]) <= tol * nd:
+                        _accumulate(la, np.int64(kl[w, k]), 0, cc, ce, csx, csy)
                     continue
                 if sk == kf:
                     pass
@@ -371,6 +363,7 @@ def power_voronoi_sweep(
                     top += 1
                 ld[nn] = nd
                 kd[w, k] = nd
+                kl[w, k] = nn
                 li[nn, _LV] = w
                 li[nn, _LK] = k
                 li[nn, _LF] = ccode
@@ -388,11 +381,6 @@ def power_voronoi_sweep(
                 if replace:
                     vs[w, _SK] = kf
                     vs[w, _SD] = nd
-                    if average:
-                        av[w, _AC] = cc
-                        av[w, _AX] = csx
-                        av[w, _AY] = csy
-                        av[w, _AE] = ce
     for i in range(pidx.shape[0]):
         v = pidx[i]
         o = vs[v, _OW]

@@ -207,14 +207,15 @@ def _scratch(space: GridSpace, nbuckets: int) -> dict:
     return sc
 
 
-def _robot_scratch(space: GridSpace, n: int) -> np.ndarray:
-    """Per-(vertex, robot) shortest pushed label of the power sweep, ``(Np, >= n)``; grows."""
+def _robot_scratch(space: GridSpace, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per-(vertex, robot) records of the power sweep, ``(Np, >= n)`` each, growing: the
+    shortest label each robot pushed at each vertex, and that label's index."""
     sc = space._scratch
     kd = sc.get("kd")
     if kd is None or kd.shape[1] < n:
-        kd = np.empty((space._n_pad, max(n, 4)))
-        sc["kd"] = kd
-    return kd
+        sc["kd"] = np.empty((space._n_pad, max(n, 4)))
+        sc["kl"] = np.empty((space._n_pad, max(n, 4)), dtype=np.int32)
+    return sc["kd"], sc["kl"]
 
 
 def _grow(space: GridSpace, code: int) -> None:
@@ -306,10 +307,11 @@ def geodesic_voronoi(
                 scratch["bn"], g_site, owner, dist, direc, coherence,
             )
         else:
+            kd, kl = _robot_scratch(space, n)
             pops = power_voronoi_sweep(
                 *layout, space._pidx[sv], sk, sd, dirs, c, average, width, nbuckets,
-                space._pidx, scratch["vs"], scratch["av"], scratch["pdir"], scratch["ld"], scratch["li"],
-                scratch["la"], scratch["fstack"], scratch["bq"], scratch["bn"], _robot_scratch(space, n),
+                space._pidx, scratch["vs"], kl, scratch["pdir"], scratch["ld"], scratch["li"],
+                scratch["la"], scratch["fstack"], scratch["bq"], scratch["bn"], kd,
                 g_site, owner,
                 dist, direc, coherence,
             )
