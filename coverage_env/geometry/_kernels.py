@@ -36,8 +36,10 @@ Why the pieces are as they are
   robot (metric-unit first-edge vectors at the robot).  With ``average=True``, the
   direction is the path-count-weighted mean over *all* shortest paths: counts and summed
   directions are accumulated along tight edges (``|d_u + w_uv - d_v| <= tol d_v``) into the
-  vertex's pending label; all tight predecessors are settled in earlier buckets, so the
-  sum is complete when the label pops.  Counts are kept as mantissa and power-of-two
+  vertex's tentative label (equal offsets) or into the live label of that robot at the
+  vertex (power cells: ``kl[v, k]``, beside the shortest distance ``kd[v, k]`` that robot
+  has pushed there, one label per (vertex, robot) and distance); all tight predecessors
+  are settled in earlier buckets, so the sum is complete when the label pops.  Counts are kept as mantissa and power-of-two
   exponent, so they neither overflow nor underflow on large grids.
 """
 
@@ -54,9 +56,9 @@ _TWO64 = 18446744073709551616.0  # 2**64
 
 
 # per-vertex record of the power sweep, 32 bytes (what a relaxation reads of its target):
-# settled owner's distance, pending label's distance, owner, pending robot.  The pending
-# label's path-average accumulators live apart, in ``av`` (touched only with averaging):
-# count, summed direction (x, y), count exponent -- the layout both sweeps share.
+# settled owner's distance, pending label's distance, owner, pending robot.  Path-average
+# accumulators: count, summed direction (x, y), count exponent -- per vertex in the
+# equal-offset sweep's ``av``, per label in the power sweep's ``la`` (the same layout).
 _OD, _SD, _OW, _SK = 0, 1, 2, 3
 _AC, _AX, _AY, _AE = 0, 1, 2, 3
 # label record: ld distance; li vertex, robot, first-edge code; la count, direction, exponent.
