@@ -19,6 +19,7 @@ import math
 
 import numpy as np
 
+from coverage_env.exploration import exploration_fields
 from coverage_env.policies.control import WallGuard, unicycle_command
 from coverage_env.policies.navigation import ConfigurationSpace, carrot
 from coverage_env.tasks import GridFrame
@@ -126,6 +127,5 @@ class TeamPolicy:
         if not self.exploration:
             return free.ravel().astype(float)
         s = self.scenario
-        e = ent.astype(np.float64) * LN2
-        phi = np.where(e < s.tau, s.eps_phi, e)
+        phi, _ = exploration_fields(ent.astype(np.float64) * LN2, s.tau, s.eps_phi, s.eps_zeta)
         return np.where(free, phi, 0.0).ravel()

@@ -45,7 +45,7 @@ import numpy as np
 
 from coverage_env.tasks import TeamPlanner
 
-from ._common import LN2, TeamPolicy
+from ._common import TeamPolicy
 
 __all__ = ["DiscreteSearchPolicy"]
 
@@ -149,9 +149,7 @@ class DiscreteSearchPolicy(TeamPolicy):
         positions = np.asarray(next(iter(observations.values()))["positions"])
         if self.exploration:
             geo = self.planner(positions, ent, occ)
-            s = self.scenario
-            e = ent.astype(np.float64) * LN2
-            zeta = np.where(e < s.tau, s.eps_zeta, np.maximum(e, 1e-12))
+            zeta = geo.space.zeta                  # eq. 10's weight, as the view holds it
         else:
             geo = self.planner(positions)
             zeta = None

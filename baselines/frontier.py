@@ -28,6 +28,8 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
+from coverage_env.policies.navigation import frontier_cells
+
 from ._common import LN2, TeamPolicy
 
 __all__ = ["FrontierPolicy"]
@@ -63,11 +65,8 @@ class FrontierPolicy(TeamPolicy):
         self.blacklist = np.zeros(self.shape, bool)
 
     def frontier(self, ent, occ) -> np.ndarray:
-        e = ent.astype(np.float64) * LN2
-        tau = self.scenario.tau
-        known_free = (e < tau) & (occ < 0.5)
-        near = ndimage.binary_dilation(known_free, structure=np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], bool))
-        return (e >= tau) & (occ <= self.scenario.occupied_threshold) & near & ~known_free
+        return frontier_cells(ent.astype(np.float64) * LN2, occ, self.scenario.tau,
+                              self.scenario.occupied_threshold)
 
     def act(self, observations, ent, occ, chart) -> dict:
         out = {}

@@ -52,7 +52,7 @@ import numpy as np
 
 from ..tasks import TeamGeometry, TeamPlanner
 from .control import WallGuard, unicycle_command
-from .navigation import ConfigurationSpace, carrot
+from .navigation import ConfigurationSpace, carrot, frontier_cells
 
 __all__ = ["GeodesicLloydPolicy"]
 
@@ -69,18 +69,6 @@ class _Robot:
     history: deque = field(default_factory=lambda: deque(maxlen=40))
     blacklist: np.ndarray | None = None  # vertices it failed to reach (a disc round each)
     pressed: int = 0               # steps in a row the wall guard cancelled most of the law
-
-
-class _Lazy:
-    """The frontier grid, computed at the first retarget of a step and shared by the team."""
-
-    def __init__(self, make, owner) -> None:
-        self.make, self.owner = make, owner
-
-    def get(self) -> np.ndarray:
-        if self.owner._frontier_cache is None:
-            self.owner._frontier_cache = self.make()
-        return self.owner._frontier_cache
 
 
 class GeodesicLloydPolicy:
@@ -148,16 +136,13 @@ class GeodesicLloydPolicy:
         any_obs = next(iter(observations.values()))
         maps = any_obs["maps"]
         positions = np.asarray(any_obs["positions"])
-        if self.exploration:
-            ent, occ = maps[..., 0], maps[..., 1]
-            geo = self.planner(positions, ent, occ)
-        else:
-            occ = maps[..., 1]
-            geo = self.planner(positions)
+        ent, occ = maps[..., 0], maps[..., 1]
+        geo = self.planner(positions, ent, occ) if self.exploration else self.planner(positions)
         self.last_geometry = geo
         self._t += 1
         actions = {}
-        self._frontier_cache = None
+        self._frontier_cache = None  # this step's frontier grid, made at its first retarget
+        self._maps = (ent, occ)
         if self.exploration:  # per robot: cells of its cell still above tau (one pass)
             unexplored = np.bincount(np.maximum(geo.tess.owner, 0), weights=(geo.entropy >= self.scenario.tau)
                                      & (geo.tess.owner >= 0), minlength=len(self.agents))
@@ -171,7 +156,7 @@ class GeodesicLloydPolicy:
             rob.history.append(p.copy())
             u = geo.velocity[k]
             if self.exploration:
-                v_chart = self._explore(a, k, rob, geo, u, p, ent, occ, unexplored[k] > 0)
+                v_chart = self._explore(a, k, rob, geo, u, p, occ, unexplored[k] > 0)
             else:
                 v_chart = self._cover(k, rob, geo, u, p, occ)
             wanted = float(np.linalg.norm(v_chart))
@@ -222,30 +207,27 @@ class GeodesicLloydPolicy:
         return self._law(u, k)
 
     # ------------------------------------------------------------------ exploration
-    def _frontier(self, ent: np.ndarray, occ: np.ndarray) -> np.ndarray:
-        """Unexplored cells next to explored free space (4-neighbours), bool grid."""
-        e = ent * LN2
-        known_free = (e < self.scenario.tau) & (occ < 0.5)
-        near = np.zeros_like(known_free)
-        near[1:] |= known_free[:-1]
-        near[:-1] |= known_free[1:]
-        near[:, 1:] |= known_free[:, :-1]
-        near[:, :-1] |= known_free[:, 1:]
-        return (e >= self.scenario.tau) & (occ <= self.scenario.occupied_threshold) & near
+    def _frontier(self) -> np.ndarray:
+        """This step's unexplored cells next to explored free space (:func:`frontier_cells`),
+        computed at the step's first retarget and shared by the team."""
+        if self._frontier_cache is None:
+            ent, occ = self._maps
+            self._frontier_cache = frontier_cells(ent * LN2, occ, self.scenario.tau,
+                                                  self.scenario.occupied_threshold)
+        return self._frontier_cache
 
     def _stuck(self, rob: _Robot) -> bool:
         if len(rob.history) < rob.history.maxlen:
             return False
         return float(np.linalg.norm(rob.history[-1] - rob.history[0])) < self.stuck_distance
 
-    def _explore(self, a, k, rob: _Robot, geo: TeamGeometry, u, p, ent, occ, unexplored_mass) -> np.ndarray:
+    def _explore(self, a, k, rob: _Robot, geo: TeamGeometry, u, p, occ, unexplored_mass) -> np.ndarray:
         tau = self.scenario.tau
         stuck = self._stuck(rob)
-        frontier = _Lazy(lambda: self._frontier(ent, occ), self)
         if rob.mode == "lloyd":
             vanished = float(np.linalg.norm(u)) < self.u_min and unexplored_mass
             if vanished or stuck or rob.pressed >= self.pressed_steps:
-                if self._retarget(a, k, rob, geo, p, occ, frontier):
+                if self._retarget(a, k, rob, geo, p, occ):
                     rob.mode = "goto"
                     rob.until = self._t + self.commit_steps
                     rob.history.clear()
@@ -255,11 +237,11 @@ class GeodesicLloydPolicy:
         if stuck:
             self._blacklist(rob, geo)
             rob.history.clear()
-            if not self._retarget(a, k, rob, geo, p, occ, frontier):
+            if not self._retarget(a, k, rob, geo, p, occ):
                 rob.mode = "lloyd"
                 return self._law(u, k)
         elif geo.entropy[rob.target] < tau:  # seen: next target, or back to the law
-            if self._t >= rob.until or not self._retarget(a, k, rob, geo, p, occ, frontier):
+            if self._t >= rob.until or not self._retarget(a, k, rob, geo, p, occ):
                 rob.mode = "lloyd"
                 return self._law(u, k)
         elif self._t >= rob.until:
@@ -270,7 +252,7 @@ class GeodesicLloydPolicy:
             self._plan(rob, occ, geo)
         if not self._reachable(rob, p):  # the target or the way there got walled off
             self._blacklist(rob, geo)
-            if not self._retarget(a, k, rob, geo, p, occ, frontier):
+            if not self._retarget(a, k, rob, geo, p, occ):
                 rob.mode = "lloyd"
                 return self._law(u, k)
         return self._descend(rob, p, k)
@@ -290,7 +272,7 @@ class GeodesicLloydPolicy:
         near = np.linalg.norm(c - c[rob.target], axis=1) < self.blacklist_radius
         rob.blacklist = near if rob.blacklist is None else rob.blacklist | near
 
-    def _retarget(self, a, k, rob: _Robot, geo: TeamGeometry, p, occ, frontier) -> bool:
+    def _retarget(self, a, k, rob: _Robot, geo: TeamGeometry, p, occ) -> bool:
         """Pick the nearest reachable frontier cell, not blacklisted, away from targets
         teammates claimed; plan the path there.  False when there is none.
 
@@ -298,7 +280,7 @@ class GeodesicLloydPolicy:
         (already computed this step); only when its cell has none does a sweep from the
         robot rank the rest (metres along the configuration space)."""
         nav = self._nav_space(occ, geo)
-        cand = frontier.get().ravel() & ~nav.blocked
+        cand = self._frontier().ravel() & ~nav.blocked
         if rob.blacklist is not None:
             cand &= ~rob.blacklist
         claimed = np.zeros(self.shape, bool)

@@ -5,6 +5,7 @@
   robots left open: they stand there), as a unit-weight view of one full-grid
   :class:`~coverage_env.geometry.GridSpace` (paths in metres; a distance field is one
   compiled sweep, 1-3 ms on the office map).  Cached per step.
+* :func:`frontier_cells` -- unexplored cells next to explored free space.
 * :func:`carrot` -- follow a distance field: head for the cell within a disc round the
   robot that is closest to the target along the field (one neighbouring cell ahead is too
   short a lever on a 5 cm grid: its direction flips from step to step).
@@ -29,7 +30,7 @@ from scipy import ndimage
 
 from ..geometry import GridSpace, geodesic_voronoi
 
-__all__ = ["ConfigurationSpace", "carrot"]
+__all__ = ["ConfigurationSpace", "carrot", "frontier_cells"]
 
 
 class ConfigurationSpace:
@@ -130,3 +131,15 @@ def carrot(field: np.ndarray, p: np.ndarray, cs: ConfigurationSpace, target, spe
     if n < 1e-9:
         return np.zeros(2)
     return step / n * speed
+
+
+def frontier_cells(entropy: np.ndarray, occ: np.ndarray, tau: float, occupied_threshold: float) -> np.ndarray:
+    """Frontier cells, bool grid: entropy (nats) at least ``tau``, not believed occupied, next
+    (4-neighbours) to a cell that is explored (``< tau``) and more likely free than not."""
+    known_free = (entropy < tau) & (occ < 0.5)
+    near = np.zeros_like(known_free)
+    near[1:] |= known_free[:-1]
+    near[:-1] |= known_free[1:]
+    near[:, 1:] |= known_free[:, :-1]
+    near[:, :-1] |= known_free[:, 1:]
+    return (entropy >= tau) & (occ <= occupied_threshold) & near

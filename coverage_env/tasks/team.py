@@ -48,7 +48,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..exploration import power_offsets
+from ..exploration import exploration_fields, power_offsets
 from ..geometry import CellMoments, GridSpace, Tessellation, cell_moments, geodesic_voronoi, lloyd_velocity
 
 __all__ = ["GridFrame", "TeamGeometry", "TeamPlanner"]
@@ -205,16 +205,13 @@ class TeamPlanner(GridFrame):
     def _compute(self, pos, entropy, occupancy) -> TeamGeometry:
         base = self.space
         chart = self._snap(self.to_chart(pos))
-        n = chart.shape[0]
         if self.task == "coverage":
             space = base
             phi = base._ones
             ent = np.zeros(base.n_vertices)
         else:
             e = entropy.astype(np.float64).ravel() * LN2  # all cells are vertices, row-major
-            explored = e < self.tau
-            phi = np.where(explored, self.eps_phi, e)
-            zeta = np.where(explored, self.eps_zeta, np.maximum(e, 1e-12))
+            phi, zeta = exploration_fields(e, self.tau, self.eps_phi, self.eps_zeta)  # eq. 10
             blocked = occupancy.ravel() > self.occupied_threshold
             v = base.nearest_vertex(chart)
             blocked[v] = False  # a robot stands there: free, whatever the belief says
