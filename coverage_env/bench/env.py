@@ -19,7 +19,6 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
-import numpy as np
 
 __all__ = ["main", "measure"]
 

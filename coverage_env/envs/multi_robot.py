@@ -163,6 +163,7 @@ class CoverageParallelEnv(ParallelEnv):
         self._viewer = None
         self._warned_display = False
         self._t = 0
+        self._explored_key: int | None = None  # step of the cached explored fraction
         self.geometry: TeamGeometry | None = None
 
     # ------------------------------------------------------------------ spaces
@@ -323,9 +324,16 @@ class CoverageParallelEnv(ParallelEnv):
             occ = self.belief.probability.astype(np.float32)
         return ent, occ
 
-    def _positions32(self) -> np.ndarray:
+    def _poses32(self) -> np.ndarray:
+        """Poses as observed: float32 ``(x, y, yaw)``, positions clipped into the observation
+        space's bounds, yaw wrapped into ``[-pi, pi)``."""
         p = self.sim.poses()
-        return np.clip(p[:, :2], self._xy_lo, self._xy_hi).astype(np.float32)
+        p[:, :2] = np.clip(p[:, :2], self._xy_lo, self._xy_hi)
+        p[:, 2] = (p[:, 2] + np.pi) % (2 * np.pi) - np.pi
+        return p.astype(np.float32)
+
+    def _positions32(self) -> np.ndarray:
+        return self._poses32()[:, :2]
 
     def _geometry(self) -> TeamGeometry:
         ent, occ = self._maps()
@@ -337,9 +345,8 @@ class CoverageParallelEnv(ParallelEnv):
     def _explored(self, geo: TeamGeometry) -> float:
         if self.belief is None:
             return 1.0
-        key = (self._t, self.belief.n_updates)  # once per step (termination and infos ask)
-        if getattr(self, "_explored_key", None) != key:
-            self._explored_key = key
+        if self._explored_key != self._t:  # once per step (termination and infos ask)
+            self._explored_key = self._t
             self._explored_value = explored_fraction(self.belief.entropy, self.truth_free, self.spec_.tau)
         return self._explored_value
 
@@ -350,8 +357,8 @@ class CoverageParallelEnv(ParallelEnv):
     # ------------------------------------------------------------------ outputs
     def _observations(self) -> dict:
         ent, occ = self._ent32, self._occ32
-        poses = self.sim.poses()
-        pos32 = self._positions32()
+        poses32 = self._poses32()
+        pos32 = np.ascontiguousarray(poses32[:, :2])
         s = self.spec_
         cells = self.grid.world_to_cell(pos32[:, 0], pos32[:, 1])
         cells = np.clip(np.asarray(cells).reshape(-1, 2), 0, np.array(self.grid.shape) - 1)
@@ -366,8 +373,7 @@ class CoverageParallelEnv(ParallelEnv):
             else:
                 maps = shared.copy()
                 maps[ci, cj, 2] = 1.0
-            yaw = (poses[k, 2] + np.pi) % (2 * np.pi) - np.pi
-            o = {"maps": maps, "pose": np.array([pos32[k, 0], pos32[k, 1], yaw], np.float32),
+            o = {"maps": maps, "pose": poses32[k].copy(),
                  "positions": pos32.copy(), "radii": self.radii.copy()}
             out[a] = spaces.flatten(self._dict_space, o).astype(np.float32) if s.obs_layout == "flat" else o
         return out
@@ -401,10 +407,7 @@ class CoverageParallelEnv(ParallelEnv):
         return infos
 
     def state(self) -> np.ndarray:
-        p = self.sim.poses().astype(np.float32)
-        p[:, :2] = np.clip(p[:, :2], self._xy_lo, self._xy_hi)
-        p[:, 2] = (p[:, 2] + np.pi) % (2 * np.pi) - np.pi
-        return np.concatenate([self._ent32.ravel(), self._occ32.ravel(), p.ravel()]).astype(np.float32)
+        return np.concatenate([self._ent32.ravel(), self._occ32.ravel(), self._poses32().ravel()])
 
     # ------------------------------------------------------------------ rendering
     def render(self, *args: Any, **kwargs: Any):

@@ -614,11 +614,12 @@ class GridSpace:
         """The graph as a ``scipy.sparse.csr_matrix`` of edge costs (for baselines)."""
         from scipy.sparse import csr_matrix
 
+        costs = self.costs.ravel()  # a reweighted view's, blocked edges at inf
         rows = np.repeat(np.arange(self.n_vertices), self.neighbors.shape[1])
         cols = self.neighbors.ravel()
-        keep = cols >= 0
+        keep = (cols >= 0) & np.isfinite(costs)
         return csr_matrix(
-            (self.costs.ravel()[keep], (rows[keep], cols[keep])),
+            (costs[keep], (rows[keep], cols[keep])),
             shape=(self.n_vertices, self.n_vertices),
         )
 
@@ -637,7 +638,7 @@ class GridSpace:
         an axial edge, of the four cells round a diagonal's corner, of the two cells a
         16-neighbour edge crosses -- what :meth:`from_metric` gives for that metric.  The
         costs are formed inside the sweep from the per-cell array, so building a view costs
-        a copy of ``zeta`` (about 0.1 ms on a 284 x 333 map), not a new graph.
+        one compiled pass over ``zeta`` (about 0.3 ms on a 284 x 333 map), not a new graph.
 
         Blocked cells leave the graph: no edge enters them, no diagonal cuts their corner,
         they are never a site and :func:`geodesic_voronoi` gives them owner ``-1``.  Vertex
@@ -791,6 +792,7 @@ class GridSpace:
             zoff[j] = [a * py + b for a, b in cells]
         self._zoff = zoff
         self._weighted = False
+        self._any_blocked = False
         self._zw = np.zeros(1)
         # deduplicated cost rows (missing edges are masked off, so store them as 0)
         table = np.where(exists, self.costs[:, :K], 0.0)
@@ -942,9 +944,9 @@ class ReweightedSpace(GridSpace):
                 ci = np.clip(i0[:, 0] + a, -pad, self.shape[0] + pad - 1) + pad
                 cj = np.clip(i0[:, 1] + b, -pad, self.shape[1] + pad - 1) + pad
                 zc = self._zw[ci * self._stride + cj]
-                ok = np.isfinite(zc) & (wgt > 0)
-                num += np.where(ok, wgt * np.where(ok, zc, 0.0), 0.0)
-                den += np.where(ok, wgt, 0.0)
+                w_ok = np.where(np.isfinite(zc), wgt, 0.0)
+                num += w_ok * np.where(w_ok > 0, zc, 0.0)
+                den += w_ok
         with np.errstate(invalid="ignore", divide="ignore"):
             out = num / den
         if np.any(~(den > 0)):  # no usable neighbour cell: the point's own cell (or 1)
@@ -966,17 +968,6 @@ class ReweightedSpace(GridSpace):
             v = self.base.nearest_vertex(p[out])
             out[np.flatnonzero(out)] = ~self.blocked[v]
         return out
-
-    def to_csr(self):
-        """The view's graph as a ``scipy.sparse.csr_matrix`` (blocked edges dropped)."""
-        from scipy.sparse import csr_matrix
-
-        costs = self.costs
-        rows = np.repeat(np.arange(self.n_vertices), self.neighbors.shape[1])
-        cols = self.neighbors.ravel()
-        vals = costs.ravel()
-        keep = (cols >= 0) & np.isfinite(vals)
-        return csr_matrix((vals[keep], (rows[keep], cols[keep])), shape=(self.n_vertices, self.n_vertices))
 
     def reweighted(self, zeta=None, blocked=None) -> "ReweightedSpace":
         """A new view of the same base (weights are not compounded)."""

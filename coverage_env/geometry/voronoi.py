@@ -122,7 +122,7 @@ def _validate(space: GridSpace, sites, name: str = "sites") -> tuple[np.ndarray,
     if np.any(v < 0):
         bad = int(np.flatnonzero(v < 0)[0])
         raise ValueError(f"{name}[{bad}] = {p[bad].tolist()} lies on an obstacle (a cell that is not free)")
-    if getattr(space, "_any_blocked", False) and np.any(space.blocked[v]):
+    if space._any_blocked and np.any(space.blocked[v]):
         bad = int(np.flatnonzero(space.blocked[v])[0])
         raise ValueError(f"{name}[{bad}] = {p[bad].tolist()} lies on a blocked cell")
     if p.shape[0] > 1:
@@ -158,7 +158,7 @@ def _seeds(space: GridSpace, sites: np.ndarray, site_v: np.ndarray, g_site: np.n
     v0 = np.asarray(site_v, dtype=np.int64)[:, None]
     w = np.where(slot >= 0, space.neighbors[v0, np.maximum(slot, 0)], v0)  # edge exists => no corner cut
     valid = w >= 0
-    if getattr(space, "_any_blocked", False):  # nor into or across a blocked cell
+    if space._any_blocked:  # nor into or across a blocked cell
         cells = space._pidx[v0][..., None] + space._zoff[np.maximum(slot, 0)]
         valid &= (slot < 0) | np.isfinite(space._zw[cells].sum(axis=2))
     robot = np.broadcast_to(np.arange(n)[:, None], w.shape)[valid]
