@@ -113,8 +113,9 @@ def power_voronoi_sweep(
     ctab,  # (R, K) float64 edge costs
     xdst,  # (Np,) int32 extra-edge target (padded index), read where bit K is set
     xcost,  # (Np,) float64 extra-edge cost
-    weighted,  # bool: edge costs scaled by the per-cell weight ``zw`` (reweighted spaces)
-    zw,  # (Np,) float64 per-cell weight zeta, inf where blocked or no vertex (ghosts wrap)
+    zw,  # (Np,) float64 per-cell weight zeta, inf where blocked or no vertex (ghosts wrap);
+    # None on a plain space: numba prunes the ``zw is not None`` branches at compile time, so
+    # plain spaces get a specialisation without the weighted relaxation in its loop
     zoff,  # (K, 4) int64 padded offsets of the cells averaged at each slot's edge midpoint:
     # (0, slot, 0, slot) axial, (0, slot, corner, corner) diagonal, (c1, c2, c1, c2) knight
     seed_v,  # (S,) int64 padded index of each seed label
@@ -278,7 +279,9 @@ def power_voronoi_sweep(
                 e += 64.0
             m = np.int64(emask[v])
             row = crow[v]
-            zv = zw[v] if weighted else 0.0
+            zv = 0.0
+            if zw is not None:
+                zv = zw[v]
             for j in range(n_loop):
                 if not (m >> j) & 1:
                     continue
@@ -286,7 +289,7 @@ def power_voronoi_sweep(
                     w = v + poff[j]
                     if wrap:
                         w = np.int64(remap[w])
-                    if weighted:
+                    if zw is not None:
                         # base * sqrt(zeta at the edge midpoint), written out here (a
                         # helper taking arrays costs numba reference counting per edge):
                         # the mean of both ends (axial), of the four cells round the
@@ -305,7 +308,7 @@ def power_voronoi_sweep(
                         nd = d + ctab[row, j]
                 else:
                     w = np.int64(xdst[v])
-                    if weighted:
+                    if zw is not None:
                         zs = zw[v] + zw[w]
                         if not zs < np.inf:
                             continue
@@ -421,8 +424,9 @@ def voronoi_sweep(
     ctab,  # (R, K) float64 edge costs
     xdst,  # (Np,) int32 extra-edge target (padded index), read where bit K is set
     xcost,  # (Np,) float64 extra-edge cost
-    weighted,  # bool: edge costs scaled by the per-cell weight ``zw`` (reweighted spaces)
-    zw,  # (Np,) float64 per-cell weight zeta, inf where blocked or no vertex (ghosts wrap)
+    zw,  # (Np,) float64 per-cell weight zeta, inf where blocked or no vertex (ghosts wrap);
+    # None on a plain space: numba prunes the ``zw is not None`` branches at compile time, so
+    # plain spaces get a specialisation without the weighted relaxation in its loop
     zoff,  # (K, 4) int64 padded offsets of the cells averaged at each slot's edge midpoint:
     # (0, slot, 0, slot) axial, (0, slot, corner, corner) diagonal, (c1, c2, c1, c2) knight
     seed_v,  # (S,) int64 padded index of each seed
@@ -519,7 +523,9 @@ def voronoi_sweep(
                     e += 64.0
             m = np.int64(emask[v])
             row = crow[v]
-            zv = zw[v] if weighted else 0.0
+            zv = 0.0
+            if zw is not None:
+                zv = zw[v]
             for j in range(n_loop):
                 if not (m >> j) & 1:
                     continue
@@ -530,7 +536,7 @@ def voronoi_sweep(
                     sd = vd[w]
                     if sd < 0.0:
                         continue  # settled (most neighbours behind the front)
-                    if weighted:
+                    if zw is not None:
                         # base * sqrt(zeta at the edge midpoint), written out here (a
                         # helper taking arrays costs numba reference counting per edge):
                         # the mean of both ends (axial), of the four cells round the
@@ -550,7 +556,7 @@ def voronoi_sweep(
                 else:
                     w = np.int64(xdst[v])
                     sd = vd[w]
-                    if weighted:
+                    if zw is not None:
                         zs = zw[v] + zw[w]
                         if not zs < np.inf:
                             continue

@@ -791,9 +791,8 @@ class GridSpace:
                 cells = corners * 2
             zoff[j] = [a * py + b for a, b in cells]
         self._zoff = zoff
-        self._weighted = False
         self._any_blocked = False
-        self._zw = np.zeros(1)
+        self._zw = None  # per-cell weights: reweighted views only (the sweeps branch on it)
         # deduplicated cost rows (missing edges are masked off, so store them as 0)
         table = np.where(exists, self.costs[:, :K], 0.0)
         ctab, inverse = _unique_rows(table)
@@ -895,7 +894,6 @@ class ReweightedSpace(GridSpace):
         if base.periodic[0] or base.periodic[1]:  # ghost cells carry the wrapped value
             zw = np.where(base._remap >= 0, zw[np.maximum(base._remap, 0)], np.inf)
         self._zw = zw
-        self._weighted = True
         zmin, zmax = (float(ext[0]), float(ext[1])) if ext[2] > 0 else (1.0, 1.0)
         self.min_cost = base.min_cost * float(np.sqrt(zmin))
         self.max_cost = base.max_cost * float(np.sqrt(zmax))

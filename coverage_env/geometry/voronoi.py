@@ -297,7 +297,7 @@ def geodesic_voronoi(
     average = _MODES[mode]
     wrap = bool(space.periodic[0] or space.periodic[1])
     layout = (wrap, space._remap, space._emask, space._poff, space._crow, space._ctab, space._xdst,
-              space._xcost, space._weighted, space._zw, space._zoff)
+              space._xcost, space._zw, space._zoff)
     equal = bool(np.all(c == c[0]))
     while True:
         if equal:  # plain geodesic Voronoi, one label per vertex
