@@ -17,8 +17,8 @@ from __future__ import annotations
 import argparse
 import time
 from collections import defaultdict
-from pathlib import Path
 
+from . import one_core, shared_maps_dir
 
 __all__ = ["main", "measure"]
 
@@ -80,21 +80,12 @@ def measure(scenario: str = "office_exploration", steps: int = 200, seed: int = 
     return out
 
 
-def _shared_maps() -> Path:
-    return Path(__file__).resolve().parents[2].parent / "shared" / "maps"
-
-
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(prog="python -m coverage_env.bench env", description=__doc__.split("\n")[0])
     ap.add_argument("--steps", type=int, default=200, help="timed steps per case")
     ap.add_argument("--quick", action="store_true", help="fewer steps, office only, teams up to 8")
     args = ap.parse_args(argv)
-    try:
-        import numba
-
-        numba.set_num_threads(1)
-    except Exception:
-        pass
+    one_core()
     steps = 60 if args.quick else args.steps
     order = ("physics", "lidar", "belief", "tessellation", "observations", "policy", "other env")
     print("env: office_exploration, 4 robots, 284 x 333 grid, env.step + reference policy, no rendering")
@@ -106,7 +97,7 @@ def main(argv: list[str] | None = None) -> None:
     print("\nscaling with the map (4 robots):")
     print(f"  {'map':<34} {'grid':>11} {'ms/step':>8} {'steps/s':>8} {'tessellation':>12}")
     cases = [("office (0.05 m)", "office", {}), ("office (0.1 m)", "office", {"cell_size": 0.1})]
-    maps = _shared_maps()
+    maps = shared_maps_dir()
     if not args.quick and maps.is_dir():
         cases += [("willow (0.2 m)", str(maps / "willow" / "willow-2010-02-18-0.10.yaml"), {"cell_size": 0.2}),
                   ("levine (0.2 m)", str(maps / "levine" / "levine.yaml"), {"cell_size": 0.2})]

@@ -21,12 +21,13 @@ from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 
 import numpy as np
+
+from . import one_core, shared_maps_dir
 import scipy.sparse.csgraph as csgraph
 
-from coverage_env.geometry import GridSpace, cell_moments, coverage_gradient, geodesic_voronoi
+from coverage_env.geometry import GridSpace, coverage_gradient, geodesic_voronoi
 
 __all__ = ["main", "scipy_route", "time_call"]
 
@@ -109,7 +110,7 @@ def _cases(quick: bool):
     shape = (150, 300) if quick else (300, 600)
     cases.append((f"sphere {shape[0]}x{shape[1]}, 4 robots, 16-conn", GridSpace.sphere(shape),
                   np.array([[1.0, 0.5], [1.3, 1.0], [1.8, 0.7], [1.5, 1.6]])))
-    shared = Path(__file__).resolve().parents[2].parent / "shared" / "maps" / "willow"
+    shared = shared_maps_dir() / "willow"
     if shared.is_dir() and not quick:
         try:
             willow = load_map(shared, keep_largest=True)
@@ -155,12 +156,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--repeat", type=int, default=30, help="timed runs per measurement (median)")
     ap.add_argument("--quick", action="store_true", help="smaller sphere, no Willow, shorter scaling runs")
     args = ap.parse_args(argv)
-    try:
-        import numba
-
-        numba.set_num_threads(1)
-    except Exception:
-        pass
+    one_core()
     print("geometry: median ms of one tessellation + gradient (one core)")
     print(f"  {'case':<40} {'first edge':>10} {'averaged':>9} {'power':>8} {'scipy':>8} {'ratio':>6}")
     for name, space, sites in _cases(args.quick):

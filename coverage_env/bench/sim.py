@@ -25,10 +25,11 @@ from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 from typing import Callable
 
 import numpy as np
+
+from . import shared_maps_dir
 
 __all__ = ["main", "run", "WILLOW_CONFIG", "MAP_OPTIONS", "shared_maps_dir"]
 
@@ -41,11 +42,6 @@ WILLOW_CONFIG = {"wall_cell_size": 0.2}
 #: a lower free_thresh keeps the corridors only.
 MAP_OPTIONS = {"willow": {}, "intel": {}, "levine": {"free_thresh": 0.1}, "stata": {}}
 _REAL = MAP_OPTIONS
-
-
-def shared_maps_dir() -> Path:
-    """``../shared/maps`` relative to the project root (exists next to checkouts here)."""
-    return Path(__file__).resolve().parents[2].parent / "shared" / "maps"
 
 
 def _best(fn: Callable[[], object], repeat: int, number: int) -> float:
