@@ -303,6 +303,61 @@ def test_unreachable_vertices():
     assert np.all(t.owner[~far_side] == 0)
 
 
+def _stop_spaces():
+    rng = np.random.default_rng(3)
+    free = np.ones((40, 30), bool)
+    free[10:30, 12:14] = False
+    plane = GridSpace.plane(free, 0.1)
+    view = plane.reweighted(np.exp(rng.uniform(np.log(1e-3), 0.0, free.shape)),
+                            rng.uniform(size=free.shape) < 0.05)
+    return [("plane", plane), ("view", view), ("torus", GridSpace.torus(3.0, 1.0, (30, 60))),
+            ("plane16", GridSpace.plane(free, 0.1, connectivity=16))]
+
+
+@pytest.mark.parametrize("name, s", _stop_spaces(), ids=lambda x: x if isinstance(x, str) else "")
+@pytest.mark.parametrize("direction", ["first_edge", "path_average"])
+def test_early_stop_is_exact_up_to_its_reach(name, s, direction):
+    """A sweep stopped by ``cutoff`` or ``targets`` agrees with the full sweep, bit for bit,
+    on every vertex nearer than ``reach`` (and ``reach`` is at least the cutoff); the rest
+    is unsettled (owner -1, inf), and it did less work."""
+    ok = np.flatnonzero(~s.blocked) if hasattr(s, "blocked") else np.arange(s.n_vertices)
+    rng = np.random.default_rng(0)
+    sites = s.coords[rng.choice(ok, 2, replace=False)]
+    full = geodesic_voronoi(s, sites, direction=direction)
+    assert full.reach == np.inf
+    reached = np.isfinite(full.distance)
+    cut = float(np.median(full.distance[reached]))
+    goal = ok[np.argsort(full.distance[ok])[len(ok) // 3]]  # a third of the way out
+    slack = 0.25 * cut
+    for kw in ({"cutoff": cut}, {"targets": [goal], "target_slack": slack},
+               {"targets": np.isin(np.arange(s.n_vertices), [goal]), "target_slack": slack}):
+        part = geodesic_voronoi(s, sites, direction=direction, **kw)
+        bound = kw.get("cutoff", full.distance[goal] + slack)
+        assert part.reach >= bound and np.isfinite(part.reach), kw
+        inside = full.distance < part.reach
+        assert inside.sum() < reached.sum() and part.pops < full.pops, kw
+        for a in ("owner", "distance", "direction", "coherence"):
+            np.testing.assert_array_equal(getattr(part, a)[inside], getattr(full, a)[inside], err_msg=str(kw))
+        settled = part.owner >= 0
+        np.testing.assert_array_equal(settled, inside & reached, err_msg=str(kw))  # no more, no less
+        assert np.all(np.isinf(part.distance[~settled])), kw
+
+
+def test_early_stop_arguments_are_checked():
+    s = GridSpace.plane(np.ones((10, 10), bool))
+    sites = [[1.5, 1.5], [7.5, 7.5]]
+    t = geodesic_voronoi(s, sites, targets=np.zeros(s.n_vertices, bool))  # no target: a full sweep
+    assert t.reach == np.inf and np.all(t.owner >= 0)
+    for kw, message in [({"cutoff": -1.0}, "cutoff"), ({"cutoff": np.nan}, "cutoff"),
+                        ({"targets": [100]}, "targets"), ({"targets": [-1]}, "targets"),
+                        ({"targets": [0.5]}, "targets"), ({"targets": np.ones(5, bool)}, "mask"),
+                        ({"targets": [3], "target_slack": -0.1}, "target_slack")]:
+        with pytest.raises(ValueError, match=message):
+            geodesic_voronoi(s, sites, **kw)
+    with pytest.raises(ValueError, match="equal offsets"):
+        geodesic_voronoi(s, sites, [0.0, -1.0], cutoff=2.0)
+
+
 # ---------------------------------------------------------------- directions
 def _angle_error_deg(s, t, p):
     true = s.coords - p

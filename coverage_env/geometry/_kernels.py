@@ -41,6 +41,11 @@ Why the pieces are as they are
   has pushed there, one label per (vertex, robot) and distance); all tight predecessors
   are settled in earlier buckets, so the sum is complete when the label pops.  Counts are kept as mantissa and power-of-two
   exponent, so they neither overflow nor underflow on large grids.
+* **Early stop** (equal offsets).  Buckets come up in order of distance, so the sweep may
+  end once the next bucket starts beyond a ``cutoff``: every vertex nearer than that
+  bucket's start is settled exactly, the rest stay unsettled.  Flagged ``stop`` vertices
+  lower the cutoff to their distance plus a slack when they settle (a goal-directed
+  search: "until the nearest goal, and a band beyond it").
 """
 
 from __future__ import annotations
@@ -436,6 +441,11 @@ def voronoi_sweep(
     average,  # bool: path-count-averaged directions
     width,  # float64 bucket width (<= min edge cost)
     nbuckets,  # int64, a power of two
+    cutoff,  # float64: stop once every label left is farther (inf: run to the end)
+    stop,  # (Np,) bool per padded vertex, or None (pruned): settling one lowers the cutoff to
+    # its distance + stop_slack (the sweep ends a band beyond the nearest flagged vertex)
+    stop_slack,  # float64
+    reach,  # out (1,) float64: every vertex nearer than this is settled (inf: all reachable)
     pidx,  # (N,) int64 padded index of each vertex (output order)
     vd,  # scratch (Np,) float64
     vk,  # scratch (Np,) int32
@@ -489,7 +499,11 @@ def voronoi_sweep(
             av[v, _AE] = 0.0
 
     settled = 0
+    reach[0] = np.inf
     while live > 0:
+        if cur * width > cutoff:  # every label left is farther: stop (they stay unsettled)
+            reach[0] = cur * width
+            break
         pos = cur & mask
         cnt = bn[pos]
         cur += 1
@@ -506,6 +520,9 @@ def voronoi_sweep(
             code = np.int64(vf[v])
             settled += 1
             vd[v] = -d - 1.0
+            if stop is not None:
+                if stop[v] and d + stop_slack < cutoff:
+                    cutoff = d + stop_slack
             root = code - root0
             c = 1.0
             e = 0.0

@@ -70,6 +70,10 @@ class Tessellation:
     pops : int
         Work done by the sweep, a cost diagnostic: vertices settled (equal offsets) or
         labels expanded (power cells; about one per vertex, more near cell boundaries).
+    reach : float
+        The result is complete for every vertex nearer than this to its owner; ``inf``
+        unless the sweep stopped early (``cutoff`` or ``targets``), in which case vertices
+        beyond it have owner ``-1`` and distance ``inf`` though they may be reachable.
     """
 
     owner: np.ndarray
@@ -81,6 +85,7 @@ class Tessellation:
     site_vertices: np.ndarray
     site_metric: np.ndarray
     pops: int = field(default=0, compare=False)
+    reach: float = np.inf
 
     @property
     def n_robots(self) -> int:
@@ -236,6 +241,9 @@ def geodesic_voronoi(
     offsets=None,
     *,
     direction: str | None = None,
+    cutoff: float | None = None,
+    targets=None,
+    target_slack: float = 0.0,
 ) -> Tessellation:
     """Geodesic power-Voronoi tessellation of ``space`` by robots at ``sites``.
 
@@ -251,6 +259,18 @@ def geodesic_voronoi(
         index), computed with per-(vertex, robot) labels.  Default: all zero.
     direction : {"path_average", "first_edge"}, optional
         How ``z`` is formed (see the module docstring); default ``space.direction``.
+    cutoff : float, optional
+        Stop the sweep once every vertex left is farther than this from every robot
+        (equal offsets only): those vertices get owner ``-1`` and distance ``inf``, and
+        ``Tessellation.reach`` says how far the result is complete.  Like networkx's
+        ``cutoff``; a sweep's cost grows with the area it covers.
+    targets : array_like of int or bool, optional
+        Vertex indices, or a boolean mask over the vertices: stop ``target_slack`` beyond
+        the nearest of them (equal offsets only; combines with ``cutoff``).  With one robot
+        this is a goal-directed search: the distance to the nearest target is exact, and so
+        is every distance up to it plus the slack.
+    target_slack : float
+        How far beyond the nearest target the sweep goes on (metric length, >= 0).
 
     Returns
     -------
@@ -259,7 +279,9 @@ def geodesic_voronoi(
     Raises
     ------
     ValueError
-        For invalid sites (see :func:`validate_sites`) or offsets.
+        For invalid sites (see :func:`validate_sites`), offsets, or stopping arguments
+        (a negative or NaN ``cutoff`` or slack, targets out of range, an early stop with
+        distinct offsets).
 
     Examples
     --------
@@ -269,6 +291,10 @@ def geodesic_voronoi(
     >>> t = geodesic_voronoi(space, [[5.5, 5.5], [24.5, 24.5]], offsets=[0.0, -100.0])
     >>> bool((t.owner == 1).sum() > (t.owner == 0).sum())   # the larger sensor wins more
     True
+    >>> goal = space.nearest_vertex([[20.5, 5.5]])             # 15 cells east of robot 0
+    >>> t = geodesic_voronoi(space, [[5.5, 5.5]], targets=goal, target_slack=1.0)
+    >>> float(t.distance[goal[0]]), bool(t.reach <= 17.0), int((t.owner < 0).sum()) > 0
+    (15.0, True, True)
     """
     p, site_v = _validate(space, sites)
     n = p.shape[0]
@@ -299,10 +325,13 @@ def geodesic_voronoi(
     layout = (wrap, space._remap, space._emask, space._poff, space._crow, space._ctab, space._xdst,
               space._xcost, space._zw, space._zoff)
     equal = bool(np.all(c == c[0]))
+    limit, stop, slack = _stopping(space, cutoff, targets, target_slack, equal)
+    reach = np.empty(1)
     while True:
         if equal:  # plain geodesic Voronoi, one label per vertex
             pops = voronoi_sweep(
-                *layout, space._pidx[sv], sk, sd, dirs, average, width, nbuckets, space._pidx,
+                *layout, space._pidx[sv], sk, sd, dirs, average, width, nbuckets, limit, stop,
+                slack, reach, space._pidx,
                 scratch["vd"], scratch["vk"], scratch["vf"], scratch["av"], scratch["bq"],
                 scratch["bn"], g_site, owner, dist, direc, coherence,
             )
@@ -322,4 +351,35 @@ def geodesic_voronoi(
     return Tessellation(
         owner=owner, distance=dist, direction=direc, coherence=coherence, sites=p,
         offsets=c, site_vertices=np.asarray(site_v), site_metric=g_site, pops=int(pops),
+        reach=float(reach[0]) if equal else np.inf,
     )
+
+
+def _stopping(space: GridSpace, cutoff, targets, slack, equal: bool):
+    """Checked early-stop arguments for the sweep: (cutoff, padded stop flags or None, slack)."""
+    limit = np.inf if cutoff is None else float(cutoff)
+    slack = float(slack)
+    if not limit >= 0.0:
+        raise ValueError(f"cutoff must be >= 0, got {cutoff!r}")
+    if not (slack >= 0.0 and np.isfinite(slack)):
+        raise ValueError(f"target_slack must be finite and >= 0, got {slack!r}")
+    if (cutoff is not None or targets is not None) and not equal:
+        raise ValueError("cutoff and targets need equal offsets (a power cell's owner can be "
+                         "farther than a robot it beats)")
+    if targets is None:
+        return limit, None, slack
+    t = np.asarray(targets)
+    n = space.n_vertices
+    if t.dtype == bool:
+        if t.shape != (n,):
+            raise ValueError(f"a targets mask must have shape ({n},), got {t.shape}")
+        idx = np.flatnonzero(t)
+    else:
+        if not np.issubdtype(t.dtype, np.integer):
+            raise ValueError(f"targets must be vertex indices or a boolean mask, got dtype {t.dtype}")
+        idx = t.reshape(-1)
+        if idx.size and (idx.min() < 0 or idx.max() >= n):
+            raise ValueError(f"targets must be vertex indices in [0, {n}), got {int(idx.min())}..{int(idx.max())}")
+    stop = np.zeros(space._n_pad, dtype=bool)
+    stop[space._pidx[idx]] = True
+    return limit, stop, slack
