@@ -164,3 +164,43 @@ def test_wall_guard_slides_past_teammates_and_walls():
     wall[24, :] = 1.0
     v = g.apply(np.array([0.3, 0.0]), p, wall)
     assert v[0] < 0.01
+
+
+def test_configuration_space_dilation_kept_up_cell_by_cell_equals_the_distance_transform():
+    """Walls added step by step (stamped) and one removed (redone in full): the dilated map
+    equals a fresh distance transform's every time."""
+    from scipy import ndimage
+
+    from coverage_env.policies.navigation import ConfigurationSpace
+
+    rng = np.random.default_rng(0)
+    cs = ConfigurationSpace((60, 50), 0.05, body_radius=0.17)
+    occ = np.zeros((60, 50))
+    for step in range(12):
+        if step == 8:
+            occ[:30] = 0.0  # the left half's walls go (the belief changed its mind)
+        else:
+            occ[rng.integers(0, 60, 15), rng.integers(0, 50, 15)] = 1.0
+        view = cs.space(occ, [], threshold=0.5, key=step)
+        want = ndimage.distance_transform_edt(~(occ > 0.5)) * cs.h < cs.radius
+        np.testing.assert_array_equal(view.blocked.reshape(cs.shape), want, err_msg=f"step {step}")
+
+
+def test_goal_directed_fields_match_full_sweeps_where_the_policy_reads_them():
+    """A field swept from the target until the robot (and a slack beyond) equals the full
+    field on the robot's look-ahead disc, and stops before covering the map."""
+    from coverage_env.policies.navigation import ConfigurationSpace, carrot
+
+    cs = ConfigurationSpace((80, 60), 0.05, body_radius=0.17)
+    occ = np.zeros((80, 60))
+    occ[40, 5:] = 1.0
+    nav = cs.space(occ, [[0.5, 0.5]], threshold=0.5, key=0)
+    robot, target = np.array([1.0, 2.0]), np.array([2.5, 2.0])
+    full = cs.distance_from(nav, target)
+    near = np.array([cs.vertex(robot)])
+    part, reach = cs.distance_from(nav, target, toward=near, slack=0.5)
+    assert full[near[0]] < reach < np.inf
+    assert np.isinf(part).sum() > np.isinf(full).sum()         # it stopped short
+    ok = full < reach
+    np.testing.assert_array_equal(part[ok], full[ok])
+    np.testing.assert_array_equal(carrot(part, robot, cs, target, 0.5), carrot(full, robot, cs, target, 0.5))

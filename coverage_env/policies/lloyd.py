@@ -64,6 +64,7 @@ class _Robot:
     mode: str = "lloyd"            # "lloyd" or "goto"
     target: int = -1               # vertex
     to_target: np.ndarray | None = None  # distance to the target per vertex
+    reach: float = np.inf          # to_target is exact below this (inf beyond: not swept)
     field_age: int = 0
     until: int = 0                 # step at which the commitment ends
     history: deque = field(default_factory=lambda: deque(maxlen=40))
@@ -85,12 +86,16 @@ class GeodesicLloydPolicy:
         ``|u|`` (m) below which the law counts as vanished (exploration fallback).
     commit_steps, stuck_steps, stuck_distance : int, int, float
         Fallback commitment and stuck detection.
+    field_slack : float
+        A target's distance field is swept from the target until the robot, and this far
+        (m) beyond it: enough for the look-ahead as the robot moves, and a fraction of the
+        map (the field is swept again when the robot leaves it).
     """
 
     def __init__(self, env, *, gain: float = 1.0, u_min: float = 0.15, commit_steps: int = 150,
                  stuck_steps: int = 40, stuck_distance: float = 0.1, claim_radius: float = 1.5,
                  margin: float = 0.05, blacklist_radius: float = 0.5, pressed_ratio: float = 0.3,
-                 pressed_steps: int = 10, lookahead: float = 0.35) -> None:
+                 pressed_steps: int = 10, lookahead: float = 0.35, field_slack: float = 1.0) -> None:
         s = env.scenario
         self.scenario = s
         self.agents = list(env.possible_agents)
@@ -118,6 +123,7 @@ class GeodesicLloydPolicy:
         inside = (di * self.h) ** 2 + (dj * self.h) ** 2 < self.claim_radius ** 2
         self._claim_disc = (di[inside], dj[inside])
         self.pressed_ratio, self.pressed_steps = float(pressed_ratio), int(pressed_steps)
+        self.field_slack = float(field_slack)
         self.cspace = ConfigurationSpace(grid.shape, grid.resolution, env.body_radius, margin=margin,
                                          lookahead=lookahead)
         self.reset()
@@ -190,7 +196,8 @@ class GeodesicLloydPolicy:
             else:
                 rob.field_age += 1
                 if rob.field_age > 25:
-                    self._plan(rob, occ, geo)
+                    self._plan(rob, p, occ, geo)
+                self._reachable(rob, p, occ, geo)  # sweeps the field again if the robot left it
                 return self._descend(rob, p, k)
         if rob.pressed >= self.pressed_steps:
             nav = self._nav_space(occ, geo)
@@ -199,7 +206,7 @@ class GeodesicLloydPolicy:
             if ok.any():
                 d = np.linalg.norm(geo.space.coords - (p + u), axis=1)
                 rob.target = int(cells[np.argmin(np.where(ok, d, np.inf))])
-                self._plan(rob, occ, geo)
+                self._plan(rob, p, occ, geo)
                 rob.mode = "goto"
                 rob.until = self._t + self.commit_steps
                 rob.history.clear()
@@ -249,23 +256,34 @@ class GeodesicLloydPolicy:
             return self._law(u, k)
         rob.field_age += 1
         if rob.field_age > 40:  # walls seen since: refresh the path
-            self._plan(rob, occ, geo)
-        if not self._reachable(rob, p):  # the target or the way there got walled off
+            self._plan(rob, p, occ, geo)
+        if not self._reachable(rob, p, occ, geo):  # the target or the way there got walled off
             self._blacklist(rob, geo)
             if not self._retarget(a, k, rob, geo, p, occ):
                 rob.mode = "lloyd"
                 return self._law(u, k)
         return self._descend(rob, p, k)
 
-    def _reachable(self, rob: _Robot, p) -> bool:
-        """Whether the target's distance field reaches the robot's cell (or a neighbour)."""
-        if rob.to_target is None:
-            return False
+    def _near(self, p) -> np.ndarray:
+        """Vertices of the robot's cell and its neighbours (3 x 3, clipped to the grid)."""
         ci, cj = self.cspace.cell(p)
         nx, ny = self.shape
-        i0, i1, j0, j1 = max(ci - 1, 0), min(ci + 2, nx), max(cj - 1, 0), min(cj + 2, ny)
-        near = rob.to_target.reshape(self.shape)[i0:i1, j0:j1]
-        return bool(np.isfinite(near).any())
+        i = np.arange(max(ci - 1, 0), min(ci + 2, nx))
+        j = np.arange(max(cj - 1, 0), min(cj + 2, ny))
+        return (i[:, None] * ny + j[None, :]).ravel()
+
+    def _reachable(self, rob: _Robot, p, occ, geo: TeamGeometry) -> bool:
+        """Whether the target's distance field reaches the robot's cell (or a neighbour);
+        a field that stopped short of the robot (it moved away) is swept again first."""
+        if rob.to_target is None:
+            return False
+        near = self._near(p)
+        if np.isfinite(rob.to_target[near]).any():
+            return True
+        if rob.reach < np.inf:
+            self._plan(rob, p, occ, geo)
+            return rob.to_target is not None and bool(np.isfinite(rob.to_target[near]).any())
+        return False
 
     def _blacklist(self, rob: _Robot, geo: TeamGeometry) -> None:
         c = self.cspace.base.coords
@@ -300,13 +318,13 @@ class GeodesicLloydPolicy:
         own = cand & (geo.tess.owner == k)
         if own.any():
             score = np.where(own, geo.tess.distance, np.inf)
-        else:
-            score = np.where(cand, self.cspace.distance_from(nav, p), np.inf)
+        else:  # the nearest candidate is all that is needed: stop there
+            score = np.where(cand, self.cspace.distance_from(nav, p, toward=cand)[0], np.inf)
         best = int(np.argmin(score))
         if not np.isfinite(score[best]):
             return False
         rob.target = best
-        self._plan(rob, occ, geo)
+        self._plan(rob, p, occ, geo)
         return True
 
     def _nav_space(self, occ, geo: TeamGeometry):
@@ -314,10 +332,13 @@ class GeodesicLloydPolicy:
         plus ``margin``; the discs round the robots open)."""
         return self.cspace.space(occ, geo.positions, self.scenario.occupied_threshold, key=self._t)
 
-    def _plan(self, rob: _Robot, occ, geo: TeamGeometry) -> None:
+    def _plan(self, rob: _Robot, p, occ, geo: TeamGeometry) -> None:
+        """The target's distance field, swept until the robot and ``field_slack`` beyond."""
         nav = self._nav_space(occ, geo)
-        rob.to_target = None if nav.blocked[rob.target] else \
-            self.cspace.distance_from(nav, self.cspace.base.coords[rob.target])
+        rob.to_target, rob.reach = None, np.inf
+        if not nav.blocked[rob.target]:
+            rob.to_target, rob.reach = self.cspace.distance_from(
+                nav, self.cspace.base.coords[rob.target], toward=self._near(p), slack=self.field_slack)
         rob.field_age = 0
 
     def _descend(self, rob: _Robot, p, k) -> np.ndarray:

@@ -4,7 +4,10 @@
   believes to be walls, dilated by the robot's radius plus a margin (the discs round the
   robots left open: they stand there), as a unit-weight view of one full-grid
   :class:`~coverage_env.geometry.GridSpace` (paths in metres; a distance field is one
-  compiled sweep, 1-3 ms on the office map).  Cached per step.
+  compiled sweep, 1-3 ms on the office map, less when it stops early: see
+  :meth:`ConfigurationSpace.distance_from`).  Cached per step; the dilation is updated
+  cell by cell while walls are only added (the team's map grows), and redone in full when
+  one disappears.
 * :func:`frontier_cells` -- unexplored cells next to explored free space.
 * :func:`carrot` -- follow a distance field: head for the cell within a disc round the
   robot that is closest to the target along the field (one neighbouring cell ahead is too
@@ -60,6 +63,10 @@ class ConfigurationSpace:
         di, dj = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="ij")
         keep = di ** 2 + dj ** 2 <= r * r
         self._robot_disc = (di[keep], dj[keep])
+        # the dilation's stamp: the cells whose centre the distance transform puts nearer
+        # than the radius (the same float expression, so both ways agree bit for bit)
+        keep = np.sqrt((di ** 2 + dj ** 2).astype(np.float64)) * self.h < self.radius
+        self._stamp = (di[keep], dj[keep])
         r = max(1, int(round(float(lookahead) / self.h)))
         di, dj = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="ij")
         keep = di ** 2 + dj ** 2 <= r * r
@@ -85,11 +92,8 @@ class ConfigurationSpace:
         if key is not None and key == self._key and self._view is not None:
             return self._view
         wall = occ > threshold
-        if self._walls is not None and np.array_equal(wall, self._walls):
-            blocked = self._dilated.copy()  # believed walls change slowly: one transform each
-        else:
-            blocked = ndimage.distance_transform_edt(~wall) * self.h < self.radius
-            self._walls, self._dilated = wall, blocked.copy()
+        self._dilate(wall)
+        blocked = self._dilated.copy()
         nx, ny = self.shape
         for p in positions:
             i, j = self.cell(p)
@@ -101,13 +105,39 @@ class ConfigurationSpace:
         self._key = key
         return self._view
 
-    def distance_from(self, view, point) -> np.ndarray:
+    def _dilate(self, wall: np.ndarray) -> None:
+        """Bring ``self._dilated`` (walls grown by the radius) up to date with ``wall``:
+        stamp the disc round each new wall cell, or one distance transform when a wall cell
+        has gone (or on the first call)."""
+        old = self._walls
+        if old is not None and not np.any(old & ~wall):
+            new = np.flatnonzero(wall & ~old)
+            if new.size:
+                nx, ny = self.shape
+                i = (new // ny)[:, None] + self._stamp[0][None]
+                j = (new % ny)[:, None] + self._stamp[1][None]
+                ok = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
+                self._dilated[i[ok], j[ok]] = True
+                self._walls = wall
+            return
+        self._dilated = ndimage.distance_transform_edt(~wall) * self.h < self.radius
+        self._walls = wall
+
+    def distance_from(self, view, point, *, toward=None, slack: float = 0.0):
         """Distance (m) along ``view`` from a chart point to every vertex (inf where
-        unreachable, everywhere when the point's cell is blocked); one sweep."""
+        unreachable, everywhere when the point's cell is blocked); one sweep.
+
+        With ``toward`` (vertex indices or a mask), the sweep stops ``slack`` metres beyond
+        the nearest of them, and the result is ``(distance, reach)``: exact below ``reach``,
+        ``inf`` beyond (``reach`` is ``inf`` when the sweep ran to the end)."""
         point = np.asarray(point, float)
         if view.blocked[self.vertex(point)]:
-            return np.full(view.n_vertices, np.inf)
-        return geodesic_voronoi(view, point[None], direction="first_edge").distance
+            out = np.full(view.n_vertices, np.inf)
+            return out if toward is None else (out, np.inf)
+        if toward is None:
+            return geodesic_voronoi(view, point[None], direction="first_edge").distance
+        t = geodesic_voronoi(view, point[None], direction="first_edge", targets=toward, target_slack=slack)
+        return t.distance, t.reach
 
 
 def carrot(field: np.ndarray, p: np.ndarray, cs: ConfigurationSpace, target, speed: float) -> np.ndarray:
