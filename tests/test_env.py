@@ -114,6 +114,23 @@ def test_determinism_300_steps_bit_identical(office):
     assert not np.array_equal(t3[0][0]["robot_0"]["pose"], t1[0][0]["robot_0"]["pose"])
 
 
+def test_observed_maps_kept_at_changed_cells_equal_a_full_rebuild(office):
+    """The env updates its float32 maps at the cells each scan changed; after 60 steps they
+    equal the maps built from the whole belief, bit for bit, and so do the observations."""
+    rng = np.random.default_rng(1)
+    obs, _ = office.reset(seed=3)
+    for _ in range(60):
+        obs, *_ = office.step(_random_actions(office, rng))
+    b = office.belief
+    ent = np.clip((b.entropy * (1.0 / np.log(2.0))).astype(np.float32), 0.0, 1.0)
+    occ = b.probability.astype(np.float32)
+    assert np.count_nonzero(ent < 1.0) > 1000  # the scans did change the maps
+    maps = obs["robot_1"]["maps"]
+    np.testing.assert_array_equal(maps[..., 0], ent)
+    np.testing.assert_array_equal(maps[..., 1], occ)
+    assert maps[..., 2].sum() == 1.0
+
+
 def test_infos_same_numeric_keys_and_reward_terms_add_up():
     env = _env("l_shape_coverage", max_cycles=60, collision_penalty=0.01)
     obs, infos = env.reset(seed=3)

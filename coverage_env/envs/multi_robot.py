@@ -156,6 +156,12 @@ class CoverageParallelEnv(ParallelEnv):
                                        tau_prime=s.tau_prime, occupied_threshold=s.occupied_threshold)
                        if self.exploration else None)
         self._robot_geom = self.sim.robot_geoms()
+        # the team's maps as observed, float32 channel-last (entropy / ln 2, occupancy, a zero
+        # channel for the robot's own cell): kept up to date at the cells the belief changed
+        self._shared = np.zeros(self.grid.shape + (3,), np.float32)
+        if not self.exploration:
+            self._shared[..., 1] = ~self.grid.free
+        self._ent32, self._occ32 = self._shared[..., 0], self._shared[..., 1]
         self._build_spaces()
         self._rng: np.random.Generator | None = None
         self._renderer = None
@@ -234,7 +240,7 @@ class CoverageParallelEnv(ParallelEnv):
         if self.belief is not None:
             self.belief.reset()
         self._explored_key = None
-        self._sense()
+        self._sense(full=True)
         geo = self._geometry()
         self._H0 = max(geo.H, 1e-300)
         self._H_prev = geo.H
@@ -305,24 +311,24 @@ class CoverageParallelEnv(ParallelEnv):
         return cmd
 
     # ------------------------------------------------------------------ sensing and geometry
-    def _sense(self) -> None:
+    def _sense(self, full: bool = False) -> None:
         if self.belief is None:
             return
         scan = self.sim.lidar()
         # rays that end on another robot saw free space up to it, but no wall
         miss_only = [h & (self._robot_geom[np.maximum(g, 0)] >= 0) for h, g in zip(scan.hit, scan.geom)]
         self.belief.update(scan, miss_only=miss_only)
+        self._refresh_maps(slice(None) if full else self.belief.changed)
 
-    def _maps(self) -> tuple[np.ndarray, np.ndarray]:
-        """The team's maps as observed (float32): entropy / ln 2 and occupancy probability."""
-        if self.belief is None:
-            ent = np.zeros(self.grid.shape, np.float32)
-            occ = (~self.grid.free).astype(np.float32)
-        else:
-            ent = (self.belief.entropy * (1.0 / LN2)).astype(np.float32)
-            np.clip(ent, 0.0, 1.0, out=ent)
-            occ = self.belief.probability.astype(np.float32)
-        return ent, occ
+    def _refresh_maps(self, cells) -> None:
+        """The observed maps at ``cells`` (flat indices, or a slice) from the belief: entropy
+        / ln 2 clipped to [0, 1] and the occupancy probability, float32 (the same elementwise
+        expressions at every cell, so updating the changed cells equals a full rebuild)."""
+        flat = self._shared.reshape(-1, 3)
+        ent = (self.belief.entropy.ravel()[cells] * (1.0 / LN2)).astype(np.float32)
+        np.clip(ent, 0.0, 1.0, out=ent)
+        flat[cells, 0] = ent
+        flat[cells, 1] = (1.0 / (1.0 + np.exp(-self.belief.log_odds.ravel()[cells]))).astype(np.float32)
 
     def _poses32(self) -> np.ndarray:
         """Poses as observed: float32 ``(x, y, yaw)``, positions clipped into the observation
@@ -336,8 +342,7 @@ class CoverageParallelEnv(ParallelEnv):
         return self._poses32()[:, :2]
 
     def _geometry(self) -> TeamGeometry:
-        ent, occ = self._maps()
-        self._ent32, self._occ32 = ent, occ
+        ent, occ = self._ent32, self._occ32
         geo = self.planner(self._positions32(), ent, occ) if self.exploration else self.planner(self._positions32())
         self.geometry = geo
         return geo
@@ -356,13 +361,12 @@ class CoverageParallelEnv(ParallelEnv):
 
     # ------------------------------------------------------------------ outputs
     def _observations(self) -> dict:
-        ent, occ = self._ent32, self._occ32
         poses32 = self._poses32()
         pos32 = np.ascontiguousarray(poses32[:, :2])
         s = self.spec_
         cells = self.grid.world_to_cell(pos32[:, 0], pos32[:, 1])
         cells = np.clip(np.asarray(cells).reshape(-1, 2), 0, np.array(self.grid.shape) - 1)
-        shared = np.stack([ent, occ, np.zeros_like(ent)], axis=-1)
+        shared = self._shared
         out = {}
         for a in self.agents:
             k = self._index[a]
