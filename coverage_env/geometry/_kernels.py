@@ -112,8 +112,8 @@ def _write_unit(site_metric, k, zx, zy, i, direction, coherence):
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def power_voronoi_sweep(
-    wrap,  # bool: neighbours go through ``remap`` (periodic ghosts); else v + poff[j]
-    remap,  # (Np,) int32 padded index -> padded index of the vertex there, -1 = none
+    remap,  # (Np,) int32 padded index -> padded index of the vertex there, -1 = none, where an
+    # axis wraps (periodic ghosts); None on other spaces (numba prunes the lookup: v + poff[j])
     emask,  # (Np,) int32 bit j: edge slot j exists (bit K: the extra edge)
     poff,  # (K,) int64 padded-index offset of each slot
     crow,  # (Np,) int32 row of ctab for each vertex
@@ -295,7 +295,7 @@ def power_voronoi_sweep(
                     continue
                 if j < n_k:
                     w = vi + poff[j]
-                    if wrap:
+                    if remap is not None:
                         w = np.int64(remap[w])
                     w = np.uint64(w)
                     if zw is not None:
@@ -425,8 +425,8 @@ def power_voronoi_sweep(
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def voronoi_sweep(
-    wrap,  # bool: neighbours go through ``remap`` (periodic ghosts); else v + poff[j]
-    remap,  # (Np,) int32 padded index -> padded index of the vertex there, -1 = none
+    remap,  # (Np,) int32 padded index -> padded index of the vertex there, -1 = none, where an
+    # axis wraps (periodic ghosts); None on other spaces (numba prunes the lookup: v + poff[j])
     emask,  # (Np,) int32 bit j: edge slot j exists (bit K: the extra edge)
     poff,  # (K,) int64 padded-index offset of each slot
     crow,  # (Np,) int32 row of ctab for each vertex
@@ -553,7 +553,7 @@ def voronoi_sweep(
                     continue
                 if j < n_k:
                     w = vi + poff[j]
-                    if wrap:
+                    if remap is not None:
                         w = np.int64(remap[w])
                     w = np.uint64(w)
                     sd = vd[w]

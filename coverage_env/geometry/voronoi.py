@@ -322,7 +322,7 @@ def geodesic_voronoi(
     dirs = np.concatenate([sedge.reshape(-1, 2), sself])
     average = _MODES[mode]
     wrap = bool(space.periodic[0] or space.periodic[1])
-    layout = (wrap, space._remap, space._emask, space._poff, space._crow, space._ctab, space._xdst,
+    layout = (space._remap if wrap else None, space._emask, space._poff, space._crow, space._ctab, space._xdst,
               space._xcost, space._zw, space._zoff)
     equal = bool(np.all(c == c[0]))
     limit, stop, slack = _stopping(space, cutoff, targets, target_slack, equal)
