@@ -416,8 +416,8 @@ def power_voronoi_sweep(
 # Dial's algorithm.  ``vd`` holds inf (new), the tentative distance d >= 0 (queued) or
 # -d - 1 (settled), so one comparison prunes longer and settled targets alike; ``vk`` the
 # robot and ``vf`` the first-edge code of the tentative (then final) label; ``av`` the
-# path-average accumulators (count, direction x, y, count exponent), touched only with
-# ``average``.  A bucket is a plain array of vertex indices (``bq[b, :bn[b]]``): a vertex
+# path-average accumulators (count, direction x, y, count exponent), ``None`` for first
+# edges.  A bucket is a plain array of vertex indices (``bq[b, :bn[b]]``): a vertex
 # is queued each time its distance improves and settled by its first entry to come up
 # (later ones see it settled), so an entry needs no fields of its own and a bucket is read
 # front to back.  A lower robot index that ties a queued vertex takes it over in place.
@@ -442,7 +442,6 @@ def voronoi_sweep(
     seed_k,  # (S,) int64 robot of each seed
     seed_d,  # (S,) float64 initial distance
     dirs,  # (S * (K + 1) + S, 2) float64 first-edge directions, then seed directions
-    average,  # bool: path-count-averaged directions
     width,  # float64 bucket width (<= min edge cost)
     nbuckets,  # int64, a power of two
     cutoff,  # float64: stop once every label left is farther (inf: run to the end)
@@ -454,7 +453,7 @@ def voronoi_sweep(
     vd,  # scratch (Np,) float64
     vk,  # scratch (Np,) int32
     vf,  # scratch (Np,) int32
-    av,  # scratch (Np, 4) float64
+    av,  # scratch (Np, 4) float64 path averages; None for first edges (numba prunes the averaging)
     bq,  # scratch (nbuckets, capacity) int32 bucket entries
     bn,  # scratch (nbuckets,) int64 bucket lengths
     site_metric,  # (n, 2, 2) float64 metric at each robot
@@ -496,7 +495,7 @@ def voronoi_sweep(
         vd[v] = nd
         vk[v] = k
         vf[v] = root0 + s
-        if average:
+        if av is not None:
             av[v, _AC] = 1.0
             av[v, _AX] = dirs[root0 + s, 0]
             av[v, _AY] = dirs[root0 + s, 1]
@@ -533,7 +532,7 @@ def voronoi_sweep(
             e = 0.0
             sx = 0.0
             sy = 0.0
-            if average:
+            if av is not None:
                 c = av[v, _AC]
                 sx = av[v, _AX]
                 sy = av[v, _AY]
@@ -595,7 +594,7 @@ def voronoi_sweep(
                     ccode = code
                 if nd >= sd - slack:  # a tie with w's tentative label
                     if k == vk[w]:
-                        if average:
+                        if av is not None:
                             if root >= 0:
                                 _accumulate(av, w, _AC, 1.0, 0.0, dirs[ccode, 0], dirs[ccode, 1])
                             else:
@@ -616,7 +615,7 @@ def voronoi_sweep(
                     vd[w] = nd
                     vk[w] = k
                     vf[w] = ccode
-                if average:
+                if av is not None:
                     if root >= 0:
                         av[w, _AC] = 1.0
                         av[w, _AX] = dirs[ccode, 0]
@@ -640,7 +639,7 @@ def voronoi_sweep(
         ko = np.int64(vk[v])
         owner[i] = ko
         dist[i] = -vd[v] - 1.0
-        if not average:  # first edges are metric-unit already (zero at a robot's own point)
+        if av is None:  # first edges are metric-unit already (zero at a robot's own point)
             code = vf[v]
             direction[i, 0] = dirs[code, 0]
             direction[i, 1] = dirs[code, 1]

@@ -330,9 +330,9 @@ def geodesic_voronoi(
     while True:
         if equal:  # plain geodesic Voronoi, one label per vertex
             pops = voronoi_sweep(
-                *layout, space._pidx[sv], sk, sd, dirs, average, width, nbuckets, limit, stop,
+                *layout, space._pidx[sv], sk, sd, dirs, width, nbuckets, limit, stop,
                 slack, reach, space._pidx,
-                scratch["vd"], scratch["vk"], scratch["vf"], scratch["av"], scratch["bq"],
+                scratch["vd"], scratch["vk"], scratch["vf"], scratch["av"] if average else None, scratch["bq"],
                 scratch["bn"], g_site, owner, dist, direc, coherence,
             )
         else:
