@@ -190,7 +190,7 @@ def power_voronoi_sweep(
         replace = True
         if sk >= 0:
             sd = vs[w, _SD]
-            sp = sd * sd + offsets[np.int64(sk)]
+            sp = sd * sd + offsets[np.uint64(sk)]
             if sd <= nd and (sp < npw or (sp == npw and sk <= kf)):
                 continue
             replace = nd <= sd and (npw < sp or (npw == sp and kf < sk))
@@ -234,7 +234,7 @@ def power_voronoi_sweep(
             d = ld[node]
             vi = np.int64(li[node, _LV])
             v = np.uint64(vi)
-            k = np.int64(li[node, _LK])
+            k = np.uint64(li[node, _LK])
             kf = np.float64(k)
             code = np.int64(li[node, _LF])
             root = code - root0
@@ -252,7 +252,7 @@ def power_voronoi_sweep(
                 pass
             elif sk >= 0:
                 sd = vs[v, _SD]
-                sp = sd * sd + offsets[np.int64(sk)]
+                sp = sd * sd + offsets[np.uint64(sk)]
                 if sd <= d and (sp < p or (sp == p and sk < kf)):
                     continue
             pops += 1
@@ -270,7 +270,7 @@ def power_voronoi_sweep(
             o = vs[v, _OW]
             if o >= 0:
                 od = vs[v, _OD]
-                op = od * od + offsets[np.int64(o)]
+                op = od * od + offsets[np.uint64(o)]
                 if not (p < op or (p == op and kf < o)):
                     if od <= d:
                         continue  # dominated by the owner: propagates nothing
@@ -343,7 +343,7 @@ def power_voronoi_sweep(
                     if wd <= nd:
                         if ow == kf:
                             continue
-                        op = wd * wd + offsets[np.int64(ow)]
+                        op = wd * wd + offsets[np.uint64(ow)]
                         npw = nd * nd + ck
                         if op < npw or (op == npw and ow <= kf):
                             continue
@@ -356,24 +356,24 @@ def power_voronoi_sweep(
                     # a tie: one more shortest path to this robot's live label at w (still
                     # queued: every tight predecessor lies in an earlier bucket)
                     if average and abs(nd - kd[w, k]) <= tol * nd:
-                        _accumulate(la, np.int64(kl[w, k]), 0, cc, ce, csx, csy)
+                        _accumulate(la, np.uint64(kl[w, k]), 0, cc, ce, csx, csy)
                     continue
                 if sk == kf:
                     pass
                 elif sk >= 0:
                     sd = vs[w, _SD]
-                    sp = sd * sd + offsets[np.int64(sk)]
+                    sp = sd * sd + offsets[np.uint64(sk)]
                     npw = nd * nd + ck
                     if sd <= nd and (sp < npw or (sp == npw and sk <= kf)):
                         continue
                     replace = nd <= sd and (npw < sp or (npw == sp and kf < sk))
                 if nfree > 0:
                     nfree -= 1
-                    nn = np.int64(fstack[nfree])
+                    nn = np.uint64(fstack[nfree])
                 else:
                     if top == capacity:
                         return -2
-                    nn = top
+                    nn = np.uint64(top)
                     top += 1
                 ld[nn] = nd
                 kd[w, k] = nd
