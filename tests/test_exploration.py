@@ -523,3 +523,34 @@ def test_docstring_examples():
     for mod in (ex, belief_mod, raycast):
         res = doctest.testmod(mod, optionflags=doctest.ELLIPSIS)
         assert res.failed == 0 and res.attempted > 0, mod.__name__
+
+
+def test_observed_fields_equal_eq10_and_the_blocking_rule_bit_for_bit():
+    """From float32 channels of a channel-last image (strided), with values on either side of
+    tau and of the occupancy threshold: the same e, phi, zeta and blocked as
+    exploration_fields and numpy's comparison give."""
+    from coverage_env.exploration import observed_fields
+
+    rng = np.random.default_rng(0)
+    img = rng.uniform(0, 1, (40, 30, 3)).astype(np.float32)
+    t32 = np.float32(0.8)
+    img[0, :6, 1] = [t32, np.nextafter(t32, np.float32(1)), np.nextafter(t32, np.float32(0)), 0.8, 0.0, 1.0]
+    img[1, :4, 0] = [0.0, 1.0, np.float32(0.1 / np.log(2)), np.float32(0.1 / np.log(2)) * np.float32(1.0000001)]
+    ent, occ = img[..., 0], img[..., 1]
+    e, phi, zeta, blocked = observed_fields(ent, occ, 0.1, 1e-3, 1e-2, 0.8, entropy_scale=np.log(2))
+    e_ref = ent.astype(np.float64).ravel() * np.log(2)
+    phi_ref, zeta_ref = exploration_fields(e_ref, 0.1, 1e-3, 1e-2)
+    for got, want in ((e, e_ref), (phi, phi_ref), (zeta, zeta_ref), (blocked, occ.ravel() > 0.8)):
+        np.testing.assert_array_equal(got, want)
+    assert blocked[1] and not blocked[0]          # float32(0.8) itself is not above 0.8
+    bad = ent.copy()
+    bad[3, 3] = np.nan
+    with pytest.raises(ValueError, match="NaN"):
+        observed_fields(bad, occ)
+    bad[3, 3] = -0.5
+    with pytest.raises(ValueError, match=">= 0"):
+        observed_fields(bad, occ)
+    with pytest.raises(ValueError, match="one shape"):
+        observed_fields(ent, occ[:-1])
+    with pytest.raises(ValueError, match="float"):
+        observed_fields(ent.astype(int), occ)

@@ -61,6 +61,32 @@ def measure(scenario: str = "office_exploration", steps: int = 200, seed: int = 
         tm.wrap(env.belief, "update", "belief")
     tm.wrap(env.planner, "_compute", "tessellation")
     tm.wrap(env, "_observations", "observations")
+    from coverage_env.geometry import voronoi
+
+    sweep = voronoi.voronoi_sweep, voronoi.power_voronoi_sweep
+    in_planner = [False]
+    for name in ("voronoi_sweep", "power_voronoi_sweep"):  # the sweeps' share of the team's tessellation
+        fn = getattr(voronoi, name)
+
+        def timed(*a, _fn=fn):
+            t0 = time.perf_counter()
+            try:
+                return _fn(*a)
+            finally:
+                if in_planner[0]:
+                    tm.total["  the sweep"] += time.perf_counter() - t0
+
+        setattr(voronoi, name, timed)
+    compute = env.planner._compute
+
+    def flagged(*a, **k):
+        in_planner[0] = True
+        try:
+            return compute(*a, **k)
+        finally:
+            in_planner[0] = False
+
+    env.planner._compute = flagged
     t_policy = 0.0
     n = 0
     t0 = time.perf_counter()
@@ -71,9 +97,10 @@ def measure(scenario: str = "office_exploration", steps: int = 200, seed: int = 
         obs, *_ = env.step(actions)
         n += 1
     wall = time.perf_counter() - t0
+    voronoi.voronoi_sweep, voronoi.power_voronoi_sweep = sweep
     parts = {k: 1e3 * v / n for k, v in tm.total.items()}
     parts["policy"] = 1e3 * t_policy / n
-    parts["other env"] = 1e3 * wall / n - sum(parts.values())
+    parts["other env"] = 1e3 * wall / n - sum(v for k, v in parts.items() if k != "  the sweep")
     out = {"scenario": scenario, "steps": n, "ms_per_step": 1e3 * wall / n, "steps_per_s": n / wall,
            "parts": parts, "grid": env.grid.shape, "robots": env.n}
     env.close()
@@ -87,7 +114,7 @@ def main(argv: list[str] | None = None) -> None:
     args = ap.parse_args(argv)
     one_core()
     steps = 60 if args.quick else args.steps
-    order = ("physics", "lidar", "belief", "tessellation", "observations", "policy", "other env")
+    order = ("physics", "lidar", "belief", "tessellation", "  the sweep", "observations", "policy", "other env")
     print("env: office_exploration, 4 robots, 284 x 333 grid, env.step + reference policy, no rendering")
     r = measure("office_exploration", steps=steps)
     print(f"  {r['ms_per_step']:.2f} ms/step = {r['steps_per_s']:.0f} steps/s (budget >= 100; the paper's loop: 3-4 Hz)")

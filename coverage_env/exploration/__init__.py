@@ -119,12 +119,12 @@ True
 
 from .belief import (CLAMP, EPS_PHI, EPS_ZETA, OCCUPIED_THRESHOLD, P_HIT, P_MISS,
                      SURFACE_MARGIN, TAU, TAU_PRIME, OccupancyBelief, binary_entropy,
-                     exploration_fields, explored_fraction, logit, power_offsets)
+                     exploration_fields, explored_fraction, logit, observed_fields, power_offsets)
 from .raycast import ray_cells, walk_segment
 
 __all__ = [
-    "OccupancyBelief", "exploration_fields", "explored_fraction", "binary_entropy",
-    "power_offsets", "logit", "ray_cells", "walk_segment",
+    "OccupancyBelief", "exploration_fields", "explored_fraction", "observed_fields",
+    "binary_entropy", "power_offsets", "logit", "ray_cells", "walk_segment",
     "P_HIT", "P_MISS", "CLAMP", "TAU", "TAU_PRIME", "OCCUPIED_THRESHOLD", "EPS_PHI",
     "EPS_ZETA", "SURFACE_MARGIN",
 ]

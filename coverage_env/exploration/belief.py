@@ -17,7 +17,7 @@ import numpy as np
 from .raycast import hit_cell, max_cells, ray_extent, walk_segment
 
 __all__ = [
-    "OccupancyBelief", "exploration_fields", "explored_fraction", "binary_entropy",
+    "OccupancyBelief", "exploration_fields", "explored_fraction", "observed_fields", "binary_entropy",
     "power_offsets", "logit",
     "P_HIT", "P_MISS", "CLAMP", "TAU", "TAU_PRIME", "OCCUPIED_THRESHOLD", "EPS_PHI",
     "EPS_ZETA", "SURFACE_MARGIN",
@@ -668,6 +668,74 @@ def exploration_fields(entropy: Any, tau: float = TAU, eps_phi: float = EPS_PHI,
     else:
         _fields_all(flat, tau, eps_phi, eps_zeta, phi.reshape(-1), zeta.reshape(-1))
     return phi, zeta
+
+
+@numba.njit(cache=True, nogil=True)
+def _observed(ent, occ, scale, tau, eps_phi, eps_zeta, thr, e, phi, zeta, blocked):  # pragma: no cover - jit
+    nx, ny = ent.shape
+    for i in range(nx):
+        for j in range(ny):
+            x = ent[i, j]
+            if not x >= 0.0:  # negative or NaN
+                return i * ny + j
+            v = np.float64(x) * scale
+            f = i * ny + j
+            e[f] = v
+            low = v < tau
+            phi[f] = eps_phi if low else v
+            zeta[f] = eps_zeta if low else v
+            blocked[f] = occ[i, j] > thr
+    return -1
+
+
+def observed_fields(entropy: np.ndarray, occupancy: np.ndarray, tau: float = TAU,
+                    eps_phi: float = EPS_PHI, eps_zeta: float = EPS_ZETA,
+                    occupied_threshold: float = OCCUPIED_THRESHOLD,
+                    entropy_scale: float = math.log(2.0)):
+    """Eq. 10 and the blocking rule from the maps as the team observes them, in one pass.
+
+    ``entropy`` is a grid of entropy in units of ``entropy_scale`` nats (the observation's
+    ``entropy / ln 2``), ``occupancy`` a grid of ``p(occupied)``: float grids of one shape,
+    any strides (e.g. channels of a channel-last image).  Returns flat
+    (row-major) arrays: the entropy in nats ``e = entropy * entropy_scale`` (float64),
+    ``phi`` and ``zeta`` of :func:`exploration_fields` for it, and ``blocked = occupancy >
+    occupied_threshold`` (compared in the maps' own precision, as numpy compares an array
+    with a Python float).  The same values as those functions give, bit for bit.
+
+    Raises
+    ------
+    ValueError
+        Maps of different shapes, not 2-D, not floating, or a negative or NaN
+        entropy; bad ``tau`` / ``eps``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from coverage_env.exploration import observed_fields
+    >>> ent = np.array([[0.0, 1.0]], np.float32); occ = np.array([[0.1, 0.9]], np.float32)
+    >>> e, phi, zeta, blocked = observed_fields(ent, occ, tau=0.1, eps_phi=1e-3, eps_zeta=1e-2)
+    >>> phi.tolist(), blocked.tolist()
+    ([0.001, 0.6931471805599453], [False, True])
+    """
+    ent, occ = np.asarray(entropy), np.asarray(occupancy)
+    if ent.ndim != 2 or ent.shape != occ.shape:
+        raise ValueError(f"entropy and occupancy must be grids of one shape, got {ent.shape} and {occ.shape}")
+    if not (np.issubdtype(ent.dtype, np.floating) and np.issubdtype(occ.dtype, np.floating)):
+        raise ValueError(f"entropy and occupancy must be float arrays, got {ent.dtype} and {occ.dtype}")
+    tau = float(tau)
+    if not (math.isfinite(tau) and tau > 0.0):
+        raise ValueError(f"tau must be a finite number > 0, got {tau!r}")
+    eps_phi = _positive("eps_phi", eps_phi)
+    eps_zeta = _positive("eps_zeta", eps_zeta)
+    n = ent.size
+    e, phi, zeta = np.empty(n), np.empty(n), np.empty(n)
+    blocked = np.empty(n, dtype=bool)
+    bad = _observed(ent, occ, float(entropy_scale), tau, eps_phi, eps_zeta,
+                    occ.dtype.type(occupied_threshold), e, phi, zeta, blocked)
+    if bad >= 0:
+        value = float(ent.reshape(-1)[bad])
+        raise ValueError("entropy must not contain NaN" if value != value else "entropy must be >= 0")
+    return e, phi, zeta, blocked
 
 
 def explored_fraction(entropy: Any, truth_free: Any, tau: float = TAU) -> float:

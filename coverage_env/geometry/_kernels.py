@@ -57,7 +57,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["fill_weights", "power_voronoi_sweep", "voronoi_sweep"]
+__all__ = ["bilinear_sums", "check_values", "fill_weights", "power_voronoi_sweep", "voronoi_sweep"]
 
 _TWO64 = 18446744073709551616.0  # 2**64
 
@@ -725,3 +725,47 @@ def fill_weights(zeta, z_grid, blocked, b_grid, flat, pidx, zw, zv, bv, ext):
     ext[1] = hi
     ext[2] = live
     return -1
+
+
+@njit(cache=True, nogil=True)
+def bilinear_sums(zw, stride, nx, ny, rel, num, den):
+    """Bilinear interpolation of the padded weights ``zw`` at points ``rel`` (cell units
+    from the first cell centre), skipping cells whose weight is not finite: ``num`` gets the
+    weighted sum of the usable corners, ``den`` their weight (the caller divides).  The
+    same operations, in the same order, as the numpy expression it replaces."""
+    pad = 2
+    for m in range(rel.shape[0]):
+        fx = rel[m, 0]
+        fy = rel[m, 1]
+        i0 = np.int64(math.floor(fx))
+        j0 = np.int64(math.floor(fy))
+        ax = fx - i0
+        ay = fy - j0
+        sn = 0.0
+        sd = 0.0
+        for a in range(2):
+            wa = ax if a else 1.0 - ax
+            ci = min(max(i0 + a, -pad), nx + pad - 1) + pad
+            for b in range(2):
+                wgt = wa * (ay if b else 1.0 - ay)
+                cj = min(max(j0 + b, -pad), ny + pad - 1) + pad
+                z = zw[ci * stride + cj]
+                w_ok = wgt if z < np.inf else 0.0
+                sn += w_ok * z if w_ok > 0.0 else 0.0
+                sd += w_ok
+        num[m] = sn
+        den[m] = sd
+
+
+@njit(cache=True, nogil=True)
+def check_values(a):
+    """0 if every value of ``a`` is finite and >= 0, 1 if one is not finite, else 2 (one
+    pass, no temporaries)."""
+    bad = 0
+    for i in range(a.shape[0]):
+        x = a[i]
+        if not (x >= 0.0 and x < np.inf):
+            if not (x > -np.inf and x < np.inf):
+                return 1
+            bad = 2
+    return bad

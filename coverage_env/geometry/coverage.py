@@ -34,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._kernels import cell_sums
+from ._kernels import cell_sums, check_values
 from .space import GridSpace
 from .voronoi import Tessellation
 
@@ -65,9 +65,10 @@ def check_density(space: GridSpace, density) -> np.ndarray:
             f"density has shape {np.shape(density)}, expected ({space.n_vertices},) "
             f"(one value per free vertex) or the grid shape {space.shape}"
         )
-    if not np.all(np.isfinite(phi)):
+    bad = check_values(np.ascontiguousarray(phi))
+    if bad == 1:
         raise ValueError("density must be finite")
-    if np.any(phi < 0):
+    if bad == 2:
         raise ValueError("density must be non-negative")
     return phi
 

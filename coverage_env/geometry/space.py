@@ -35,7 +35,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from ._kernels import fill_weights
+from ._kernels import bilinear_sums, fill_weights
 
 __all__ = ["GridSpace", "MetricFunction", "ReweightedSpace"]
 
@@ -931,20 +931,9 @@ class ReweightedSpace(GridSpace):
         """
         p = self.wrap(np.asarray(points, dtype=float).reshape(-1, 2))
         rel = (p - self.lower) / self.spacing - 0.5
-        i0 = np.floor(rel).astype(np.int64)
-        f = rel - i0
-        num = np.zeros(p.shape[0])
-        den = np.zeros(p.shape[0])
-        pad = 2
-        for a in (0, 1):
-            for b in (0, 1):
-                wgt = (f[:, 0] if a else 1 - f[:, 0]) * (f[:, 1] if b else 1 - f[:, 1])
-                ci = np.clip(i0[:, 0] + a, -pad, self.shape[0] + pad - 1) + pad
-                cj = np.clip(i0[:, 1] + b, -pad, self.shape[1] + pad - 1) + pad
-                zc = self._zw[ci * self._stride + cj]
-                w_ok = np.where(np.isfinite(zc), wgt, 0.0)
-                num += w_ok * np.where(w_ok > 0, zc, 0.0)
-                den += w_ok
+        num = np.empty(p.shape[0])
+        den = np.empty(p.shape[0])
+        bilinear_sums(self._zw, self._stride, self.shape[0], self.shape[1], rel, num, den)
         with np.errstate(invalid="ignore", divide="ignore"):
             out = num / den
         if np.any(~(den > 0)):  # no usable neighbour cell: the point's own cell (or 1)

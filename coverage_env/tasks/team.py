@@ -48,7 +48,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..exploration import exploration_fields, power_offsets
+from ..exploration import observed_fields, power_offsets
 from ..geometry import CellMoments, GridSpace, Tessellation, cell_moments, geodesic_voronoi, lloyd_velocity
 
 __all__ = ["GridFrame", "TeamGeometry", "TeamPlanner"]
@@ -210,9 +210,14 @@ class TeamPlanner(GridFrame):
             phi = base._ones
             ent = np.zeros(base.n_vertices)
         else:
-            e = entropy.astype(np.float64).ravel() * LN2  # all cells are vertices, row-major
-            phi, zeta = exploration_fields(e, self.tau, self.eps_phi, self.eps_zeta)  # eq. 10
-            blocked = occupancy.ravel() > self.occupied_threshold
+            if not np.issubdtype(entropy.dtype, np.floating):
+                entropy = entropy.astype(np.float64)
+            if not np.issubdtype(occupancy.dtype, np.floating):
+                occupancy = occupancy.astype(np.float64)
+            # eq. 10 and the cells believed occupied, in one pass; all cells are vertices
+            # (row-major), so the flat arrays are per vertex
+            e, phi, zeta, blocked = observed_fields(entropy, occupancy, self.tau, self.eps_phi, self.eps_zeta,
+                                                    self.occupied_threshold, entropy_scale=LN2)
             v = base.nearest_vertex(chart)
             blocked[v] = False  # a robot stands there: free, whatever the belief says
             space = base.reweighted(zeta, blocked)
