@@ -17,7 +17,14 @@
    the shortest path on the team's map, and commits to it for ``commit_steps`` (re-targeting
    when the target has been seen; blacklisting it when the robot gets stuck), then returns to
    the law.  A prototype found that switching back after a short greedy spell makes robots
-   swing between two places for 1000+ steps; committing fixed it.
+   swing between two places for 1000+ steps; committing fixed it.  The commitment lasts at
+   least as long as the planned path takes to drive (``travel_slack``) plus ``view_steps``
+   (on Willow a fixed 150 steps ended half way to far targets and the law pulled the robot
+   back: 300-step swings, 54.5 % explored); a target not seen by then is left for
+   ``retry_steps``.  When no frontier cell is reachable, the robot goes to a free
+   configuration within ``view_reach`` that sees one the configuration space excludes
+   (narrow gaps, next to walls); when there is nothing at all and the law presses into a
+   wall, it stands instead of pushing (Intel: thousands of robot-steps in contact).
 3. **Safety and drive**: the component of the velocity into the nearest wall the team has
    seen is dropped and the speed is capped by the clearance ahead
    (:class:`~coverage_env.policies.control.WallGuard`), then a turn-then-drive controller makes
@@ -49,6 +56,7 @@ from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy import ndimage
 
 from ..tasks import TeamGeometry, TeamPlanner
 from .control import WallGuard, unicycle_command
@@ -63,12 +71,14 @@ LN2 = math.log(2.0)
 class _Robot:
     mode: str = "lloyd"            # "lloyd" or "goto"
     target: int = -1               # vertex
+    watch: int = -1                # the frontier cell it goes to see (the target, or one near it)
     to_target: np.ndarray | None = None  # distance to the target per vertex
     reach: float = np.inf          # to_target is exact below this (inf beyond: not swept)
     field_age: int = 0
     until: int = 0                 # step at which the commitment ends
     history: deque = field(default_factory=lambda: deque(maxlen=40))
-    blacklist: np.ndarray | None = None  # vertices it failed to reach (a disc round each)
+    blacklist: np.ndarray | None = None  # per vertex, the step until which it is no target
+    hold: bool = False             # nothing to go to and the law presses into a wall: stand
     pressed: int = 0               # steps in a row the wall guard cancelled most of the law
 
 
@@ -90,12 +100,22 @@ class GeodesicLloydPolicy:
         A target's distance field is swept from the target until the robot, and this far
         (m) beyond it: enough for the look-ahead as the robot moves, and a fraction of the
         map (the field is swept again when the robot leaves it).
+    travel_slack, view_steps : float, int
+        A goto commitment lasts at least ``travel_slack`` times the path's driving time at
+        top speed plus ``view_steps`` (and at least ``commit_steps``).
+    retry_steps : int
+        A target not seen when its commitment ends is no target for this many steps.
+    view_reach : float
+        How far (m) from a frontier cell the configuration space excludes a robot may stand
+        to see it (used only when no frontier cell is reachable).
     """
 
     def __init__(self, env, *, gain: float = 1.0, u_min: float = 0.15, commit_steps: int = 150,
                  stuck_steps: int = 40, stuck_distance: float = 0.1, claim_radius: float = 1.5,
                  margin: float = 0.05, blacklist_radius: float = 0.5, pressed_ratio: float = 0.3,
-                 pressed_steps: int = 10, lookahead: float = 0.35, field_slack: float = 1.0) -> None:
+                 pressed_steps: int = 10, lookahead: float = 0.35, field_slack: float = 1.0,
+                 travel_slack: float = 1.5, view_steps: int = 30, retry_steps: int = 600,
+                 view_reach: float = 1.5) -> None:
         s = env.scenario
         self.scenario = s
         self.agents = list(env.possible_agents)
@@ -124,6 +144,11 @@ class GeodesicLloydPolicy:
         self._claim_disc = (di[inside], dj[inside])
         self.pressed_ratio, self.pressed_steps = float(pressed_ratio), int(pressed_steps)
         self.field_slack = float(field_slack)
+        self.travel_slack, self.view_steps = float(travel_slack), int(view_steps)
+        self.retry_steps = int(retry_steps)
+        self.view_reach = float(view_reach)
+        cfg = getattr(getattr(getattr(env, "sim", None), "scene", None), "config", None)
+        self.dt = float(getattr(cfg, "control_dt", 0.1))
         self.cspace = ConfigurationSpace(grid.shape, grid.resolution, env.body_radius, margin=margin,
                                          lookahead=lookahead)
         self.reset()
@@ -165,11 +190,14 @@ class GeodesicLloydPolicy:
                 v_chart = self._explore(a, k, rob, geo, u, p, occ, unexplored[k] > 0)
             else:
                 v_chart = self._cover(k, rob, geo, u, p, occ)
-            wanted = float(np.linalg.norm(v_chart))
-            v_chart = self.guard.apply(v_chart, p, occ, np.delete(geo.positions, k, axis=0))
+            others = np.delete(geo.positions, k, axis=0)
+            law = self._law(u, k) if rob.hold else v_chart  # a standing robot: is the law still pressing?
+            wanted = float(np.linalg.norm(law))
+            guarded = self.guard.apply(law, p, occ, others)
+            v_chart = np.zeros(2) if rob.hold else guarded
             # the law pressing into a wall (density behind it that no robot can reach)
             pressed = (rob.mode == "lloyd" and wanted > 0.05
-                       and float(np.linalg.norm(v_chart)) < self.pressed_ratio * wanted)
+                       and float(np.linalg.norm(guarded)) < self.pressed_ratio * wanted)
             rob.pressed = rob.pressed + 1 if pressed else 0
             v_world = self.planner.to_world(v_chart, vector=True)
             v, w = unicycle_command(v_world, float(pose[2]), self.max_linear[k], self.max_angular[k])
@@ -205,7 +233,7 @@ class GeodesicLloydPolicy:
             ok = (geo.tess.owner == k) & ~nav.blocked[cells]
             if ok.any():
                 d = np.linalg.norm(geo.space.coords - (p + u), axis=1)
-                rob.target = int(cells[np.argmin(np.where(ok, d, np.inf))])
+                rob.target = rob.watch = int(cells[np.argmin(np.where(ok, d, np.inf))])
                 self._plan(rob, p, occ, geo)
                 rob.mode = "goto"
                 rob.until = self._t + self.commit_steps
@@ -231,14 +259,17 @@ class GeodesicLloydPolicy:
     def _explore(self, a, k, rob: _Robot, geo: TeamGeometry, u, p, occ, unexplored_mass) -> np.ndarray:
         tau = self.scenario.tau
         stuck = self._stuck(rob)
+        rob.hold = False
         if rob.mode == "lloyd":
             vanished = float(np.linalg.norm(u)) < self.u_min and unexplored_mass
             if vanished or stuck or rob.pressed >= self.pressed_steps:
+                rob.until = self._t + self.commit_steps
                 if self._retarget(a, k, rob, geo, p, occ):
                     rob.mode = "goto"
-                    rob.until = self._t + self.commit_steps
                     rob.history.clear()
             if rob.mode == "lloyd":
+                # pressed into a wall with no frontier to go to: stand rather than push
+                rob.hold = rob.pressed >= self.pressed_steps
                 return self._law(u, k)
         # goto: follow the target's distance field
         if stuck:
@@ -247,11 +278,12 @@ class GeodesicLloydPolicy:
             if not self._retarget(a, k, rob, geo, p, occ):
                 rob.mode = "lloyd"
                 return self._law(u, k)
-        elif geo.entropy[rob.target] < tau:  # seen: next target, or back to the law
+        elif geo.entropy[rob.watch] < tau:  # seen: next target, or back to the law
             if self._t >= rob.until or not self._retarget(a, k, rob, geo, p, occ):
                 rob.mode = "lloyd"
                 return self._law(u, k)
-        elif self._t >= rob.until:
+        elif self._t >= rob.until:  # not seen in the time its path needed: not for a while
+            self._blacklist(rob, geo, self.retry_steps)
             rob.mode = "lloyd"
             return self._law(u, k)
         rob.field_age += 1
@@ -285,10 +317,15 @@ class GeodesicLloydPolicy:
             return rob.to_target is not None and bool(np.isfinite(rob.to_target[near]).any())
         return False
 
-    def _blacklist(self, rob: _Robot, geo: TeamGeometry) -> None:
+    def _blacklist(self, rob: _Robot, geo: TeamGeometry, steps: int | None = None) -> None:
+        """No target within ``blacklist_radius`` of the current one: for ``steps`` steps, or
+        for good (``None``)."""
         c = self.cspace.base.coords
-        near = np.linalg.norm(c - c[rob.target], axis=1) < self.blacklist_radius
-        rob.blacklist = near if rob.blacklist is None else rob.blacklist | near
+        near = np.linalg.norm(c - c[rob.watch], axis=1) < self.blacklist_radius
+        until = np.iinfo(np.int64).max if steps is None else self._t + int(steps)
+        if rob.blacklist is None:
+            rob.blacklist = np.zeros(len(c), np.int64)
+        rob.blacklist[near] = np.maximum(rob.blacklist[near], until)
 
     def _retarget(self, a, k, rob: _Robot, geo: TeamGeometry, p, occ) -> bool:
         """Pick the nearest reachable frontier cell, not blacklisted, away from targets
@@ -298,9 +335,8 @@ class GeodesicLloydPolicy:
         (already computed this step); only when its cell has none does a sweep from the
         robot rank the rest (metres along the configuration space)."""
         nav = self._nav_space(occ, geo)
-        cand = self._frontier().ravel() & ~nav.blocked
-        if rob.blacklist is not None:
-            cand &= ~rob.blacklist
+        allowed = np.ones(nav.blocked.shape, bool) if rob.blacklist is None else rob.blacklist <= self._t
+        cand = self._frontier().ravel() & ~nav.blocked & allowed
         claimed = np.zeros(self.shape, bool)
         nx, ny = self.shape
         ci, cj = self._claim_disc
@@ -313,19 +349,71 @@ class GeodesicLloydPolicy:
         claimed = claimed.ravel()
         if (cand & ~claimed).any():
             cand &= ~claimed
-        if not cand.any():
-            return False
-        own = cand & (geo.tess.owner == k)
-        if own.any():
-            score = np.where(own, geo.tess.distance, np.inf)
-        else:  # the nearest candidate is all that is needed: stop there
-            score = np.where(cand, self.cspace.distance_from(nav, p, toward=cand)[0], np.inf)
-        best = int(np.argmin(score))
-        if not np.isfinite(score[best]):
-            return False
-        rob.target = best
+        best = -1
+        if cand.any():
+            own = cand & (geo.tess.owner == k)
+            if own.any():
+                score = np.where(own, geo.tess.distance, np.inf)
+            else:  # the nearest candidate is all that is needed: stop there
+                score = np.where(cand, self.cspace.distance_from(nav, p, toward=cand)[0], np.inf)
+            best = int(np.argmin(score))
+            if not np.isfinite(score[best]):
+                best = -1
+        watch = best
+        if best < 0:  # none the robot can reach: a place it can reach that sees one
+            stand, watch_of = self._view_points(nav, occ, allowed)
+            if stand is None:
+                return False
+            mask = np.zeros(nav.blocked.shape, bool)
+            mask[stand] = True
+            if (mask & ~claimed).any():
+                mask &= ~claimed
+            score = np.where(mask, self.cspace.distance_from(nav, p, toward=mask)[0], np.inf)
+            best = int(np.argmin(score))
+            if not np.isfinite(score[best]):
+                return False
+            watch = int(watch_of[np.flatnonzero(stand == best)[0]])
+        rob.target, rob.watch = best, watch
         self._plan(rob, p, occ, geo)
+        rob.until = max(rob.until, self._t + self._travel_steps(rob, p, k))
         return True
+
+    def _view_points(self, nav, occ, allowed):
+        """Frontier cells inside the configuration space's obstacles (narrow gaps, next to
+        walls) paired with the nearest free configuration within ``view_reach`` that sees
+        them (no believed wall on the straight line): ``(stands, watched)`` vertex arrays,
+        or ``(None, None)``.  Once per step."""
+        if getattr(self, "_views_key", None) == self._t:
+            return self._views
+        self._views_key, self._views = self._t, (None, None)
+        f = np.flatnonzero(self._frontier().ravel() & nav.blocked & allowed)
+        if f.size == 0 or nav.blocked.all():
+            return self._views
+        nx, ny = self.shape
+        dist, (si, sj) = ndimage.distance_transform_edt(nav.blocked.reshape(self.shape), return_indices=True)
+        fi, fj = f // ny, f % ny
+        keep = dist[fi, fj] * self.h <= self.view_reach
+        fi, fj, f = fi[keep], fj[keep], f[keep]
+        si, sj = si[fi, fj], sj[fi, fj]
+        n = int(math.ceil(self.view_reach / self.h)) * 2 + 2
+        s = np.linspace(0.0, 1.0, n)[1:-1]
+        li = np.rint(si[:, None] + (fi - si)[:, None] * s[None]).astype(int)
+        lj = np.rint(sj[:, None] + (fj - sj)[:, None] * s[None]).astype(int)
+        inner = (li != fi[:, None]) | (lj != fj[:, None])
+        seen = ~((occ[li, lj] > 0.5) & inner).any(axis=1)
+        if seen.any():
+            self._views = ((si * ny + sj)[seen], f[seen])
+        return self._views
+
+    def _travel_steps(self, rob: _Robot, p, k) -> int:
+        """Steps to drive the planned path to the target (``travel_slack`` times its length
+        at top speed) plus ``view_steps``: a commitment shorter than the way there makes the
+        robot turn back to the law half way and come again (a swing of hundreds of steps)."""
+        if rob.to_target is None:
+            return 0
+        d = rob.to_target[self._near(p)]
+        d = float(d[np.isfinite(d)].min()) if np.isfinite(d).any() else 0.0
+        return int(math.ceil(self.travel_slack * d / (self.max_linear[k] * self.dt))) + self.view_steps
 
     def _nav_space(self, occ, geo: TeamGeometry):
         """The configuration space of this step (seen walls dilated by the robot's radius
