@@ -66,7 +66,7 @@ def test_policy_needs_no_simulator_and_shares_the_envs_tessellation():
     env = coverage_env.parallel_env("office_exploration", max_cycles=30)
     static = types.SimpleNamespace(scenario=env.scenario, grid=env.grid, possible_agents=env.possible_agents,
                                    max_linear=env.max_linear, max_angular=env.max_angular,
-                                   body_radius=env.body_radius)
+                                   body_radius=env.body_radius, control_dt=env.control_dt)
     policy = GeodesicLloydPolicy(static)      # no sim, belief or planner: observations only
     obs, _ = env.reset(seed=4)
     policy.reset()
@@ -164,6 +164,20 @@ def test_wall_guard_slides_past_teammates_and_walls():
     wall[24, :] = 1.0
     v = g.apply(np.array([0.3, 0.0]), p, wall)
     assert v[0] < 0.01
+
+
+def test_teammate_ahead_stops_the_drive_not_the_turn():
+    """Turn-then-drive moves along the heading: a teammate in front within two bodies and a
+    margin stops the forward command (office seed 1 had two robots meet at the last frontier
+    cell: 22 robot-steps in contact, 0 with the stop); beside, behind or farther it does not."""
+    from coverage_env.policies.control import teammate_ahead
+
+    pose = np.array([1.0, 1.0, np.pi / 2])               # heading +y
+    assert teammate_ahead(pose, [[1.05, 1.40]], 0.17)      # 0.40 m ahead
+    assert not teammate_ahead(pose, [[1.05, 1.50]], 0.17)  # beyond 2 * 0.17 + 0.1
+    assert not teammate_ahead(pose, [[1.40, 1.0]], 0.17)   # beside
+    assert not teammate_ahead(pose, [[1.0, 0.6]], 0.17)    # behind
+    assert not teammate_ahead(pose, np.zeros((0, 2)), 0.17)
 
 
 def test_configuration_space_dilation_kept_up_cell_by_cell_equals_the_distance_transform():

@@ -147,6 +147,7 @@ class CoverageParallelEnv(ParallelEnv):
         self.max_linear = np.array([r.max_linear for r in robots])
         self.max_angular = np.array([r.max_angular for r in robots])
         self.body_radius = float(self.sim.scene.body_radius)
+        self.control_dt = float(self.sim.scene.config.control_dt)  # s of simulated time per step
         self.exploration = s.task == "exploration"
         self.planner = TeamPlanner(
             self.grid.shape, self.grid.resolution, self.grid.origin, task=s.task,

@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-__all__ = ["unicycle_command", "WallGuard"]
+__all__ = ["unicycle_command", "teammate_ahead", "WallGuard"]
 
 
 def unicycle_command(v_des: np.ndarray, yaw: float, max_linear: float, max_angular: float, *,
@@ -38,6 +38,28 @@ def unicycle_command(v_des: np.ndarray, yaw: float, max_linear: float, max_angul
     omega = max(-max_angular, min(max_angular, heading_gain * err))
     v = 0.0 if abs(err) > turn_in_place else min(max_linear, speed) * math.cos(err) ** 2
     return v, omega
+
+
+def teammate_ahead(pose, others, body_radius: float, *, margin: float = 0.1,
+                   cone: float = math.radians(60)) -> bool:
+    """Whether a teammate (world ``others``, (M, 2)) stands in front of a robot at world
+    ``pose`` ``(x, y, yaw)``: within ``cone`` of its heading and closer than two bodies plus
+    ``margin``.  The drive then stops going forward (it may still turn): the guard slides the
+    *desired* velocity past teammates, but turn-then-drive moves along the heading, which can
+    still point at one (two robots heading for the last frontier cell met that way).
+
+    Examples
+    --------
+    >>> teammate_ahead([0.0, 0.0, 0.0], [[0.4, 0.05]], 0.17), teammate_ahead([0.0, 0.0, 0.0], [[-0.4, 0.0]], 0.17)
+    (True, False)
+    """
+    o = np.asarray(others, dtype=float).reshape(-1, 2)
+    if o.shape[0] == 0:
+        return False
+    rel = o - np.asarray(pose[:2], dtype=float)
+    dist = np.hypot(rel[:, 0], rel[:, 1])
+    along = rel[:, 0] * math.cos(pose[2]) + rel[:, 1] * math.sin(pose[2])
+    return bool(np.any((dist < 2.0 * body_radius + margin) & (along > math.cos(cone) * dist)))
 
 
 class WallGuard:

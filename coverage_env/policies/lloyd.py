@@ -59,7 +59,7 @@ import numpy as np
 from scipy import ndimage
 
 from ..tasks import TeamGeometry, TeamPlanner
-from .control import WallGuard, unicycle_command
+from .control import WallGuard, teammate_ahead, unicycle_command
 from .navigation import ConfigurationSpace, carrot, frontier_cells
 
 __all__ = ["GeodesicLloydPolicy"]
@@ -89,7 +89,8 @@ class GeodesicLloydPolicy:
     ----------
     env : CoverageParallelEnv
         Read for its static description only (``scenario``, ``grid`` geometry, robot
-        limits); the policy works from the observations it is given.
+        limits, ``body_radius``, ``control_dt``); the policy works from the observations it
+        is given.
     gain : float
         Velocity per metre of ``u`` (1/s).
     u_min : float
@@ -134,6 +135,7 @@ class GeodesicLloydPolicy:
         self.max_linear = np.asarray(env.max_linear, float)
         self.max_angular = np.asarray(env.max_angular, float)
         self.guard = WallGuard(grid.shape, grid.resolution, env.body_radius)
+        self.body_radius = float(env.body_radius)
         self.gain, self.u_min = float(gain), float(u_min)
         self.commit_steps, self.stuck_steps = int(commit_steps), int(stuck_steps)
         self.stuck_distance, self.claim_radius = float(stuck_distance), float(claim_radius)
@@ -147,8 +149,7 @@ class GeodesicLloydPolicy:
         self.travel_slack, self.view_steps = float(travel_slack), int(view_steps)
         self.retry_steps = int(retry_steps)
         self.view_reach = float(view_reach)
-        cfg = getattr(getattr(getattr(env, "sim", None), "scene", None), "config", None)
-        self.dt = float(getattr(cfg, "control_dt", 0.1))
+        self.dt = float(getattr(env, "control_dt", 0.1))  # the env's static description
         self.cspace = ConfigurationSpace(grid.shape, grid.resolution, env.body_radius, margin=margin,
                                          lookahead=lookahead)
         self.reset()
@@ -201,6 +202,8 @@ class GeodesicLloydPolicy:
             rob.pressed = rob.pressed + 1 if pressed else 0
             v_world = self.planner.to_world(v_chart, vector=True)
             v, w = unicycle_command(v_world, float(pose[2]), self.max_linear[k], self.max_angular[k])
+            if v > 0.0 and teammate_ahead(pose, np.delete(positions, k, axis=0), self.body_radius):
+                v = 0.0  # turn, but do not drive into a teammate
             actions[a] = np.array([v / self.max_linear[k], w / self.max_angular[k]], np.float32)
         return actions
 
