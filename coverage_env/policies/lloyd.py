@@ -158,6 +158,8 @@ class GeodesicLloydPolicy:
         """Forget the episode's state (call after ``env.reset``)."""
         self._robots = {a: _Robot() for a in self.agents}
         self._t = 0
+        self._views_key: int | None = None  # step of the cached view points (steps restart at 0)
+        self._views = (None, None)
         self.last_geometry: TeamGeometry | None = None
 
     # ------------------------------------------------------------------ the step
@@ -176,8 +178,9 @@ class GeodesicLloydPolicy:
         self._frontier_cache = None  # this step's frontier grid, made at its first retarget
         self._maps = (ent, occ)
         if self.exploration:  # per robot: cells of its cell still above tau (one pass)
-            unexplored = np.bincount(np.maximum(geo.tess.owner, 0), weights=(geo.entropy >= self.scenario.tau)
-                                     & (geo.tess.owner >= 0), minlength=len(self.agents))
+            owner = geo.tess.owner
+            unexplored = np.bincount(owner[(geo.entropy >= self.scenario.tau) & (owner >= 0)],
+                                     minlength=len(self.agents))
         for a in self.team:
             if a not in observations:
                 continue
@@ -386,7 +389,7 @@ class GeodesicLloydPolicy:
         walls) paired with the nearest free configuration within ``view_reach`` that sees
         them (no believed wall on the straight line): ``(stands, watched)`` vertex arrays,
         or ``(None, None)``.  Once per step."""
-        if getattr(self, "_views_key", None) == self._t:
+        if self._views_key == self._t:
             return self._views
         self._views_key, self._views = self._t, (None, None)
         f = np.flatnonzero(self._frontier().ravel() & nav.blocked & allowed)
@@ -403,7 +406,7 @@ class GeodesicLloydPolicy:
         li = np.rint(si[:, None] + (fi - si)[:, None] * s[None]).astype(int)
         lj = np.rint(sj[:, None] + (fj - sj)[:, None] * s[None]).astype(int)
         inner = (li != fi[:, None]) | (lj != fj[:, None])
-        seen = ~((occ[li, lj] > 0.5) & inner).any(axis=1)
+        seen = ~((occ[li, lj] > 0.5) & inner).any(axis=1)  # no cell more likely wall than free
         if seen.any():
             self._views = ((si * ny + sj)[seen], f[seen])
         return self._views
