@@ -177,10 +177,7 @@ class GeodesicLloydPolicy:
         actions = {}
         self._frontier_cache = None  # this step's frontier grid, made at its first retarget
         self._maps = (ent, occ)
-        if self.exploration:  # per robot: cells of its cell still above tau (one pass)
-            owner = geo.tess.owner
-            unexplored = np.bincount(owner[(geo.entropy >= self.scenario.tau) & (owner >= 0)],
-                                     minlength=len(self.agents))
+        self._unexplored = None  # per robot: cells of its cell still above tau, made when first asked
         for a in self.team:
             if a not in observations:
                 continue
@@ -191,7 +188,7 @@ class GeodesicLloydPolicy:
             rob.history.append(p.copy())
             u = geo.velocity[k]
             if self.exploration:
-                v_chart = self._explore(a, k, rob, geo, u, p, occ, unexplored[k] > 0)
+                v_chart = self._explore(a, k, rob, geo, u, p, occ)
             else:
                 v_chart = self._cover(k, rob, geo, u, p, occ)
             others = np.delete(geo.positions, k, axis=0)
@@ -262,12 +259,21 @@ class GeodesicLloydPolicy:
             return False
         return float(np.linalg.norm(rob.history[-1] - rob.history[0])) < self.stuck_distance
 
-    def _explore(self, a, k, rob: _Robot, geo: TeamGeometry, u, p, occ, unexplored_mass) -> np.ndarray:
+    def _unexplored_in_cell(self, geo: TeamGeometry, k: int) -> bool:
+        """Whether robot ``k``'s cell still has cells with entropy at least ``tau`` (one pass
+        for the team, made the first time a step asks: only robots whose law vanished do)."""
+        if self._unexplored is None:
+            owner = geo.tess.owner
+            self._unexplored = np.bincount(owner[(geo.entropy >= self.scenario.tau) & (owner >= 0)],
+                                           minlength=len(self.agents))
+        return bool(self._unexplored[k] > 0)
+
+    def _explore(self, a, k, rob: _Robot, geo: TeamGeometry, u, p, occ) -> np.ndarray:
         tau = self.scenario.tau
         stuck = self._stuck(rob)
         rob.hold = False
         if rob.mode == "lloyd":
-            vanished = float(np.linalg.norm(u)) < self.u_min and unexplored_mass
+            vanished = float(np.linalg.norm(u)) < self.u_min and self._unexplored_in_cell(geo, k)
             if vanished or stuck or rob.pressed >= self.pressed_steps:
                 rob.until = self._t + self.commit_steps
                 if self._retarget(a, k, rob, geo, p, occ):
