@@ -218,3 +218,71 @@ def test_goal_directed_fields_match_full_sweeps_where_the_policy_reads_them():
     ok = full < reach
     np.testing.assert_array_equal(part[ok], full[ok])
     np.testing.assert_array_equal(carrot(part, robot, cs, target, 0.5), carrot(full, robot, cs, target, 0.5))
+
+
+def _small_policy(shape=(60, 40), h=0.05):
+    """The reference policy over a synthetic exploration grid (no env, no simulator)."""
+    from coverage_env.tasks import get_scenario
+
+    scen = get_scenario("office_exploration")
+    grid = types.SimpleNamespace(shape=shape, resolution=h, origin=(0.0, 0.0, 0.0), free=np.ones(shape, bool))
+    static = types.SimpleNamespace(scenario=scen, grid=grid, possible_agents=[f"robot_{i}" for i in range(scen.n_robots)],
+                                   max_linear=np.full(scen.n_robots, 0.5), max_angular=np.full(scen.n_robots, 2.5),
+                                   body_radius=0.17, control_dt=0.1)
+    return GeodesicLloydPolicy(static)
+
+
+def test_commitment_covers_the_drive_and_unseen_targets_are_left_for_a_while():
+    """A goto commitment lasts 1.5 x the path's driving time at top speed + 30 steps (Willow:
+    a fixed 150 steps ended half way to far targets); a target not seen by then is no
+    target for ``retry_steps`` (a stuck robot's stays banned for good)."""
+    pol = _small_policy()
+    rob = pol._robots["robot_0"]
+    p = np.array([1.0, 1.0])
+    rob.to_target = np.full(pol.cspace.base.n_vertices, np.inf)
+    rob.to_target[pol._near(p)] = 2.0                     # 2 m to go
+    assert pol._travel_steps(rob, p, 0) == int(np.ceil(1.5 * 2.0 / (0.5 * 0.1))) + 30 == 90
+    pol._t = 100
+    rob.watch = pol.cspace.vertex([2.0, 1.0])
+    pol._blacklist(rob, None, pol.retry_steps)
+    c = pol.cspace.base.coords
+    near = np.linalg.norm(c - c[rob.watch], axis=1) < pol.blacklist_radius
+    assert np.all(rob.blacklist[near] == 100 + pol.retry_steps) and np.all(rob.blacklist[~near] == 0)
+    rob.watch = pol.cspace.vertex([0.5, 0.5])
+    pol._blacklist(rob, None)                             # stuck: for good
+    assert rob.blacklist[rob.watch] == np.iinfo(np.int64).max
+
+
+def test_view_points_see_a_frontier_slot_narrower_than_the_robot():
+    """A 0.2 m slot (the configuration space closes it: 2 x 0.22 m clearance) still to be
+    seen: each view point is a free configuration within ``view_reach`` of a frontier cell
+    in the slot, with no believed wall on the straight line (one behind the slot's wall does
+    not count); with no such frontier, none."""
+    pol = _small_policy()
+    nx, ny = pol.shape
+    occ = np.zeros((nx, ny), np.float32)
+    ent = np.zeros((nx, ny), np.float32)
+    occ[30:, 18] = occ[30:, 23] = 1.0                    # the slot's walls
+    ent[30:, 19:23] = 1.0                                # its inside unseen
+    nav = pol.cspace.space(occ, [[0.5, 0.5]], pol.scenario.occupied_threshold, key=1)
+    pol._t, pol._maps, pol._frontier_cache = 1, (ent, occ), None
+    allowed = np.ones(nx * ny, bool)
+    stands, watched = pol._view_points(nav, occ, allowed)
+    assert stands is not None and len(stands) > 0
+    assert not nav.blocked[stands].any() and nav.blocked[watched].all()
+    assert np.all(pol._frontier().ravel()[watched])
+    c = pol.cspace.base.coords
+    assert np.all(np.linalg.norm(c[stands] - c[watched], axis=1) <= pol.view_reach + 1e-9)
+    for s, w in zip(stands, watched):                     # line of sight over believed free cells
+        for t in np.linspace(0.0, 1.0, 40)[1:-1]:
+            i, j = np.rint(np.array(divmod(s, ny)) * (1 - t) + np.array(divmod(w, ny)) * t).astype(int)
+            assert occ[i, j] <= 0.5 or (i * ny + j) == w
+    # the slot seen 0.5 m deep: its frontier's nearest free configuration is beside the slot,
+    # behind its wall, so that one does not count (only the nearest is tried: none is left)
+    ent[30:40, 19:23] = 0.0
+    pol._t, pol._frontier_cache = 2, None
+    assert pol._frontier()[40, 19:23].all()
+    assert pol._view_points(nav, occ, allowed) == (None, None)
+    pol._t, pol._frontier_cache = 3, None
+    pol._maps = (np.zeros_like(ent), occ)                # all seen: no frontier, no view point
+    assert pol._view_points(nav, occ, allowed) == (None, None)
