@@ -8,9 +8,10 @@ scenario); nothing reads the simulator or ``env.truth_free``.
   the configuration space and carrot following of
   :mod:`coverage_env.policies.navigation`, the same code the reference policy drives with.
 * :meth:`TeamPolicy.drive`: the reference policy's safety and drive --
-  :class:`~coverage_env.policies.control.WallGuard` on the observed occupancy, then
-  :func:`~coverage_env.policies.control.unicycle_command` -- so every baseline gets the same
-  low-level controller and differs only in where it wants to go.
+  :class:`~coverage_env.policies.control.WallGuard` on the observed occupancy and the
+  teammates' positions, :func:`~coverage_env.policies.control.unicycle_command`, no forward
+  drive into a teammate in front -- so every baseline gets the same low-level controller
+  and differs only in where it wants to go.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import math
 import numpy as np
 
 from coverage_env.exploration import exploration_fields
-from coverage_env.policies.control import WallGuard, unicycle_command
+from coverage_env.policies.control import WallGuard, teammate_ahead, unicycle_command
 from coverage_env.policies.navigation import ConfigurationSpace, carrot
 from coverage_env.tasks import GridFrame
 
@@ -112,11 +113,16 @@ class TeamPolicy:
         """Chart velocity (top speed) towards a carrot on ``field`` (see :func:`carrot`)."""
         return carrot(field, p, self.cspace, target_xy, self.max_linear[k])
 
-    def drive(self, k: int, v_chart, p, pose, occ) -> np.ndarray:
-        """Wall guard + turn-then-drive: the normalised action for robot ``k``."""
-        v = self.guard.apply(np.asarray(v_chart, float), p, occ)
+    def drive(self, k: int, v_chart, p, pose, occ, chart=None) -> np.ndarray:
+        """Wall guard + turn-then-drive: the normalised action for robot ``k``; with the
+        team's chart positions ``chart``, teammates are slid past and not driven into, as
+        the reference policy does."""
+        others = None if chart is None else np.delete(np.asarray(chart, float), k, axis=0)
+        v = self.guard.apply(np.asarray(v_chart, float), p, occ, others)
         vw = self.frames.to_world(v, vector=True)
         lin, ang = unicycle_command(vw, float(pose[2]), self.max_linear[k], self.max_angular[k])
+        if lin > 0.0 and others is not None and teammate_ahead(pose, self.frames.to_world(others), self.body_radius):
+            lin = 0.0
         return np.array([lin / self.max_linear[k], ang / self.max_angular[k]], np.float32)
 
     def density(self, ent, occ) -> np.ndarray:

@@ -167,7 +167,7 @@ class DiscreteSearchPolicy(TeamPolicy):
             if self.field[a] is not None:
                 if np.linalg.norm(self.target[a] - p) > 0.5 * self.h:
                     v = self.carrot(self.field[a], p, k, self.target[a])
-            out[a] = self.drive(k, v, p, observations[a]["pose"], occ)
+            out[a] = self.drive(k, v, p, observations[a]["pose"], occ, chart)
         if search:
             self.searches += 1
         return out

@@ -77,5 +77,5 @@ class EuclideanLloydPolicy(TeamPolicy):
             speed = float(np.linalg.norm(v))
             if speed > self.max_linear[k]:
                 v *= self.max_linear[k] / speed
-            out[a] = self.drive(k, v, p, observations[a]["pose"], occ)
+            out[a] = self.drive(k, v, p, observations[a]["pose"], occ, chart)
         return out

@@ -99,7 +99,7 @@ class FrontierPolicy(TeamPolicy):
                 v = np.zeros(2)
             else:
                 v = self.carrot(self.field[a], p, k, self.target[a])
-            out[a] = self.drive(k, v, p, observations[a]["pose"], occ)
+            out[a] = self.drive(k, v, p, observations[a]["pose"], occ, chart)
         return out
 
     def _blacklist(self, xy) -> None:

@@ -107,5 +107,5 @@ class RandomWalkPolicy(TeamPolicy):
                 self._new_heading(a, occ, p)
                 th = self.heading[a]
                 v = self.speed * self.max_linear[k] * np.array([math.cos(th), math.sin(th)])
-            out[a] = self.drive(k, v, p, observations[a]["pose"], occ)
+            out[a] = self.drive(k, v, p, observations[a]["pose"], occ, chart)
         return out
