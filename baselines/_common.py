@@ -21,7 +21,7 @@ import math
 import numpy as np
 
 from coverage_env.exploration import exploration_fields
-from coverage_env.policies.control import WallGuard, teammate_ahead, unicycle_command
+from coverage_env.policies.control import TeammateStop, WallGuard, unicycle_command
 from coverage_env.policies.navigation import ConfigurationSpace, carrot
 from coverage_env.tasks import GridFrame
 
@@ -67,6 +67,7 @@ class TeamPolicy:
         self.max_angular = np.asarray(env.max_angular, float)
         self.body_radius = float(env.body_radius)
         self.guard = WallGuard(self.shape, self.h, self.body_radius)
+        self.stop = TeammateStop(len(env.possible_agents), self.body_radius)
         self.wall_threshold = s.occupied_threshold if self.exploration else 0.5
         self.t = 0
 
@@ -75,6 +76,7 @@ class TeamPolicy:
         """Forget the episode (call after ``env.reset``); ``seed`` is used by randomised
         policies only."""
         self.t = 0
+        self.stop.reset()
 
     def __call__(self, observations: dict) -> dict:
         if not observations:
@@ -121,8 +123,8 @@ class TeamPolicy:
         v = self.guard.apply(np.asarray(v_chart, float), p, occ, others)
         vw = self.frames.to_world(v, vector=True)
         lin, ang = unicycle_command(vw, float(pose[2]), self.max_linear[k], self.max_angular[k])
-        if lin > 0.0 and others is not None and teammate_ahead(pose, self.frames.to_world(others), self.body_radius):
-            lin = 0.0
+        if others is not None:
+            lin = self.stop.apply(k, lin, pose, self.frames.to_world(others))
         return np.array([lin / self.max_linear[k], ang / self.max_angular[k]], np.float32)
 
     def density(self, ent, occ) -> np.ndarray:

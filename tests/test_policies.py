@@ -180,6 +180,22 @@ def test_teammate_ahead_stops_the_drive_not_the_turn():
     assert not teammate_ahead(pose, np.zeros((0, 2)), 0.17)
 
 
+def test_teammate_stop_waits_a_bounded_time():
+    """Face to face, each robot waits ``max_wait`` steps and then drives as it wants (the
+    frontier baseline's robots waited 200 steps and the episode stalled at 99.1 %); a clear
+    way resets the wait."""
+    from coverage_env.policies.control import TeammateStop
+
+    stop = TeammateStop(2, 0.17, max_wait=3)
+    pose, other = np.array([0.0, 0.0, 0.0]), np.array([[0.4, 0.0]])
+    assert [stop.apply(0, 0.3, pose, other) for _ in range(5)] == [0.0, 0.0, 0.0, 0.3, 0.3]
+    assert stop.apply(0, 0.3, pose, np.array([[-0.4, 0.0]])) == 0.3   # clear: the wait resets
+    assert stop.apply(0, 0.3, pose, other) == 0.0
+    assert stop.apply(1, -0.2, pose, other) == -0.2                    # backing away is never stopped
+    stop.reset()
+    assert np.all(stop.waited == 0)
+
+
 def test_configuration_space_dilation_kept_up_cell_by_cell_equals_the_distance_transform():
     """Walls added step by step (stamped) and one removed (redone in full): the dilated map
     equals a fresh distance transform's every time."""

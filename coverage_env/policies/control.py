@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-__all__ = ["unicycle_command", "teammate_ahead", "WallGuard"]
+__all__ = ["unicycle_command", "teammate_ahead", "TeammateStop", "WallGuard"]
 
 
 def unicycle_command(v_des: np.ndarray, yaw: float, max_linear: float, max_angular: float, *,
@@ -60,6 +60,31 @@ def teammate_ahead(pose, others, body_radius: float, *, margin: float = 0.1,
     dist = np.hypot(rel[:, 0], rel[:, 1])
     along = rel[:, 0] * math.cos(pose[2]) + rel[:, 1] * math.sin(pose[2])
     return bool(np.any((dist < 2.0 * body_radius + margin) & (along > math.cos(cone) * dist)))
+
+
+class TeammateStop:
+    """No forward drive into a teammate in front (:func:`teammate_ahead`), for at most
+    ``max_wait`` steps in a row per robot: two robots face to face, each with its goal behind
+    the other, would otherwise wait for ever (the frontier baseline did, for 200 steps); after
+    the wait the robot drives as it wants until its way is clear (contact is then possible)."""
+
+    def __init__(self, n: int, body_radius: float, *, max_wait: int = 30) -> None:
+        self.body = float(body_radius)
+        self.max_wait = int(max_wait)
+        self.waited = np.zeros(int(n), np.int64)
+
+    def reset(self) -> None:
+        self.waited[:] = 0
+
+    def apply(self, k: int, v: float, pose, others) -> float:
+        """The forward speed for robot ``k`` (``v`` as wanted, or 0 while it waits)."""
+        if v > 0.0 and teammate_ahead(pose, others, self.body):
+            self.waited[k] += 1
+            if self.waited[k] <= self.max_wait:
+                return 0.0
+            return v
+        self.waited[k] = 0
+        return v
 
 
 class WallGuard:

@@ -59,7 +59,7 @@ import numpy as np
 from scipy import ndimage
 
 from ..tasks import TeamGeometry, TeamPlanner
-from .control import WallGuard, teammate_ahead, unicycle_command
+from .control import TeammateStop, WallGuard, unicycle_command
 from .navigation import ConfigurationSpace, carrot, frontier_cells
 
 __all__ = ["GeodesicLloydPolicy"]
@@ -135,7 +135,7 @@ class GeodesicLloydPolicy:
         self.max_linear = np.asarray(env.max_linear, float)
         self.max_angular = np.asarray(env.max_angular, float)
         self.guard = WallGuard(grid.shape, grid.resolution, env.body_radius)
-        self.body_radius = float(env.body_radius)
+        self.stop = TeammateStop(len(self.agents), env.body_radius)
         self.gain, self.u_min = float(gain), float(u_min)
         self.commit_steps, self.stuck_steps = int(commit_steps), int(stuck_steps)
         self.stuck_distance, self.claim_radius = float(stuck_distance), float(claim_radius)
@@ -158,6 +158,7 @@ class GeodesicLloydPolicy:
         """Forget the episode's state (call after ``env.reset``)."""
         self._robots = {a: _Robot() for a in self.agents}
         self._t = 0
+        self.stop.reset()
         self._views_key: int | None = None  # step of the cached view points (steps restart at 0)
         self._views = (None, None)
         self.last_geometry: TeamGeometry | None = None
@@ -202,8 +203,7 @@ class GeodesicLloydPolicy:
             rob.pressed = rob.pressed + 1 if pressed else 0
             v_world = self.planner.to_world(v_chart, vector=True)
             v, w = unicycle_command(v_world, float(pose[2]), self.max_linear[k], self.max_angular[k])
-            if v > 0.0 and teammate_ahead(pose, np.delete(positions, k, axis=0), self.body_radius):
-                v = 0.0  # turn, but do not drive into a teammate
+            v = self.stop.apply(k, v, pose, np.delete(positions, k, axis=0))  # turn, but do not drive into a teammate
             actions[a] = np.array([v / self.max_linear[k], w / self.max_angular[k]], np.float32)
         return actions
 
