@@ -695,8 +695,8 @@ def observed_fields(entropy: np.ndarray, occupancy: np.ndarray, tau: float = TAU
     """Eq. 10 and the blocking rule from the maps as the team observes them, in one pass.
 
     ``entropy`` is a grid of entropy in units of ``entropy_scale`` nats (the observation's
-    ``entropy / ln 2``), ``occupancy`` a grid of ``p(occupied)``: float grids of one shape,
-    any strides (e.g. channels of a channel-last image).  Returns flat
+    ``entropy / ln 2``), ``occupancy`` a grid of ``p(occupied)``: float32 or float64 grids of
+    one shape, any strides (e.g. channels of a channel-last image).  Returns flat
     (row-major) arrays: the entropy in nats ``e = entropy * entropy_scale`` (float64),
     ``phi`` and ``zeta`` of :func:`exploration_fields` for it, and ``blocked = occupancy >
     occupied_threshold`` (compared in the maps' own precision, as numpy compares an array
@@ -705,7 +705,7 @@ def observed_fields(entropy: np.ndarray, occupancy: np.ndarray, tau: float = TAU
     Raises
     ------
     ValueError
-        Maps of different shapes, not 2-D, not floating, or a negative or NaN
+        Maps of different shapes, not 2-D, not float32 / float64, or a negative or NaN
         entropy; bad ``tau`` / ``eps``.
 
     Examples
@@ -720,8 +720,8 @@ def observed_fields(entropy: np.ndarray, occupancy: np.ndarray, tau: float = TAU
     ent, occ = np.asarray(entropy), np.asarray(occupancy)
     if ent.ndim != 2 or ent.shape != occ.shape:
         raise ValueError(f"entropy and occupancy must be grids of one shape, got {ent.shape} and {occ.shape}")
-    if not (np.issubdtype(ent.dtype, np.floating) and np.issubdtype(occ.dtype, np.floating)):
-        raise ValueError(f"entropy and occupancy must be float arrays, got {ent.dtype} and {occ.dtype}")
+    if ent.dtype not in (np.float32, np.float64) or occ.dtype not in (np.float32, np.float64):
+        raise ValueError(f"entropy and occupancy must be float32 or float64 arrays, got {ent.dtype} and {occ.dtype}")
     tau = float(tau)
     if not (math.isfinite(tau) and tau > 0.0):
         raise ValueError(f"tau must be a finite number > 0, got {tau!r}")

@@ -210,9 +210,9 @@ class TeamPlanner(GridFrame):
             phi = base._ones
             ent = np.zeros(base.n_vertices)
         else:
-            if not np.issubdtype(entropy.dtype, np.floating):
+            if entropy.dtype not in (np.float32, np.float64):  # ints, float16: the compiled pass takes these two
                 entropy = entropy.astype(np.float64)
-            if not np.issubdtype(occupancy.dtype, np.floating):
+            if occupancy.dtype not in (np.float32, np.float64):
                 occupancy = occupancy.astype(np.float64)
             # eq. 10 and the cells believed occupied, in one pass; all cells are vertices
             # (row-major), so the flat arrays are per vertex
