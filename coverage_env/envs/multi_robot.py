@@ -73,6 +73,11 @@ Seeding and pickling
     [[x, y, yaw], ...]})`` places the team (an error for a pose off the floor or overlapping
     robots).  A pickled env unpickles as a fresh env of the same scenario (the episode in
     progress stays behind).
+
+Static description (what a policy may read besides observations)
+    ``scenario``, ``grid`` (the planning grid: shape, resolution, origin), ``possible_agents``,
+    ``max_linear`` / ``max_angular`` (per robot), ``body_radius`` (m), ``control_dt`` (s per
+    step).  The reference policy reads nothing else of the env.
 """
 
 from __future__ import annotations
