@@ -200,26 +200,26 @@ def _check_entropy(e: np.ndarray) -> None:
         raise ValueError("entropy must be >= 0")
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _eq10(v, tau, eps_phi, eps_zeta, phi, zeta, i):  # pragma: no cover - jit
+    """Eq. 10 at one cell: ``phi[i], zeta[i]`` from the entropy ``v`` (the one place the rule
+    is written; every pass below calls it)."""
+    low = v < tau
+    phi[i] = eps_phi if low else v
+    zeta[i] = eps_zeta if low else v
+
+
 @numba.njit(cache=True, nogil=True)
 def _fields_all(e, tau, eps_phi, eps_zeta, phi, zeta):  # pragma: no cover - jit
     for i in range(e.shape[0]):
-        v = e[i]
-        low = v < tau
-        phi[i] = eps_phi if low else v
-        zeta[i] = eps_zeta if low else v
+        _eq10(e[i], tau, eps_phi, eps_zeta, phi, zeta, i)
 
 
 @numba.njit(cache=True, nogil=True)
 def _fields_at(e, cells, tau, eps_phi, eps_zeta, phi, zeta):  # pragma: no cover - jit
     for k in range(cells.shape[0]):
         i = cells[k]
-        v = e[i]
-        if v < tau:
-            phi[i] = eps_phi
-            zeta[i] = eps_zeta
-        else:
-            phi[i] = v
-            zeta[i] = v
+        _eq10(e[i], tau, eps_phi, eps_zeta, phi, zeta, i)
 
 
 def _positive(name: str, v: Any) -> float:
@@ -681,9 +681,7 @@ def _observed(ent, occ, scale, tau, eps_phi, eps_zeta, thr, e, phi, zeta, blocke
             v = np.float64(x) * scale
             f = i * ny + j
             e[f] = v
-            low = v < tau
-            phi[f] = eps_phi if low else v
-            zeta[f] = eps_zeta if low else v
+            _eq10(v, tau, eps_phi, eps_zeta, phi, zeta, f)
             blocked[f] = occ[i, j] > thr
     return -1
 
