@@ -334,7 +334,7 @@ class CoverageParallelEnv(ParallelEnv):
         ent = (self.belief.entropy.ravel()[cells] * (1.0 / LN2)).astype(np.float32)
         np.clip(ent, 0.0, 1.0, out=ent)
         flat[cells, 0] = ent
-        flat[cells, 1] = (1.0 / (1.0 + np.exp(-self.belief.log_odds.ravel()[cells]))).astype(np.float32)
+        flat[cells, 1] = self.belief.probability_at(cells).astype(np.float32)
 
     def _poses32(self) -> np.ndarray:
         """Poses as observed: float32 ``(x, y, yaw)``, positions clipped into the observation

@@ -389,7 +389,12 @@ class OccupancyBelief:
     @property
     def probability(self) -> np.ndarray:
         """``p(occupied)`` per cell, float64 grid (a new array)."""
-        return (1.0 / (1.0 + np.exp(-self._L))).reshape(self.shape)
+        return self.probability_at(slice(None)).reshape(self.shape)
+
+    def probability_at(self, cells) -> np.ndarray:
+        """``p(occupied)`` at flat cell indices (``ix * ny + iy``, e.g. :attr:`changed`) or a
+        slice of them, float64 (a new array; the same values as :attr:`probability` there)."""
+        return 1.0 / (1.0 + np.exp(-self._L[cells]))
 
     @property
     def entropy(self) -> np.ndarray:
