@@ -281,7 +281,7 @@ def test_view_points_see_a_frontier_slot_narrower_than_the_robot():
     occ[30:, 18] = occ[30:, 23] = 1.0                    # the slot's walls
     ent[30:, 19:23] = 1.0                                # its inside unseen
     nav = pol.cspace.space(occ, [[0.5, 0.5]], pol.scenario.occupied_threshold, key=1)
-    pol._t, pol._maps, pol._frontier_cache = 1, (ent, occ), None
+    pol._maps, pol._frontier_cache, pol._views = (ent, occ), None, None
     allowed = np.ones(nx * ny, bool)
     stands, watched = pol._view_points(nav, occ, allowed)
     assert stands is not None and len(stands) > 0
@@ -296,9 +296,9 @@ def test_view_points_see_a_frontier_slot_narrower_than_the_robot():
     # the slot seen 0.5 m deep: its frontier's nearest free configuration is beside the slot,
     # behind its wall, so that one does not count (only the nearest is tried: none is left)
     ent[30:40, 19:23] = 0.0
-    pol._t, pol._frontier_cache = 2, None
+    pol._frontier_cache, pol._views = None, None
     assert pol._frontier()[40, 19:23].all()
     assert pol._view_points(nav, occ, allowed) == (None, None)
-    pol._t, pol._frontier_cache = 3, None
+    pol._frontier_cache, pol._views = None, None
     pol._maps = (np.zeros_like(ent), occ)                # all seen: no frontier, no view point
     assert pol._view_points(nav, occ, allowed) == (None, None)

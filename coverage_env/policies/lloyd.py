@@ -159,8 +159,6 @@ class GeodesicLloydPolicy:
         self._robots = {a: _Robot() for a in self.agents}
         self._t = 0
         self.stop.reset()
-        self._views_key: int | None = None  # step of the cached view points (steps restart at 0)
-        self._views = (None, None)
         self.last_geometry: TeamGeometry | None = None
 
     # ------------------------------------------------------------------ the step
@@ -179,6 +177,7 @@ class GeodesicLloydPolicy:
         self._frontier_cache = None  # this step's frontier grid, made at its first retarget
         self._maps = (ent, occ)
         self._unexplored = None  # per robot: cells of its cell still above tau, made when first asked
+        self._views = None  # this step's view points, made when no frontier cell is reachable
         for a in self.team:
             if a not in observations:
                 continue
@@ -395,9 +394,9 @@ class GeodesicLloydPolicy:
         walls) paired with the nearest free configuration within ``view_reach`` that sees
         them (no believed wall on the straight line): ``(stands, watched)`` vertex arrays,
         or ``(None, None)``.  Once per step."""
-        if self._views_key == self._t:
+        if self._views is not None:
             return self._views
-        self._views_key, self._views = self._t, (None, None)
+        self._views = (None, None)
         f = np.flatnonzero(self._frontier().ravel() & nav.blocked & allowed)
         if f.size == 0 or nav.blocked.all():
             return self._views
