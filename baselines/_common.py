@@ -115,6 +115,13 @@ class TeamPolicy:
         """Chart velocity (top speed) towards a carrot on ``field`` (see :func:`carrot`)."""
         return carrot(field, p, self.cspace, target_xy, self.max_linear[k])
 
+    def members(self, observations: dict, chart):
+        """The team's agents present in ``observations``: ``(agent, index, chart position)``."""
+        for a in self.team:
+            if a in observations:
+                k = self.index[a]
+                yield a, k, chart[k]
+
     def drive(self, k: int, v_chart, p, pose, occ, chart=None) -> np.ndarray:
         """Wall guard + turn-then-drive: the normalised action for robot ``k``; with the
         team's chart positions ``chart``, teammates are slid past and not driven into, as

@@ -156,11 +156,7 @@ class DiscreteSearchPolicy(TeamPolicy):
         search = (self.t - 1) % self.search_every == 0
         nav = self.nav_space(occ, chart)
         out = {}
-        for a in self.team:
-            if a not in observations:
-                continue
-            k = self.index[a]
-            p = chart[k]
+        for a, k, p in self.members(observations, chart):
             if search or self.target[a] is None:
                 self._search(a, k, geo, zeta, nav)
             v = np.zeros(2)

@@ -68,11 +68,7 @@ class EuclideanLloydPolicy(TeamPolicy):
         _, c = self.centroids(ent, occ, chart)
         self.last_centroids = c
         out = {}
-        for a in self.team:
-            if a not in observations:
-                continue
-            k = self.index[a]
-            p = chart[k]
+        for a, k, p in self.members(observations, chart):
             v = self.gain * (c[k] - p)
             speed = float(np.linalg.norm(v))
             if speed > self.max_linear[k]:

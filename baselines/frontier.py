@@ -73,11 +73,7 @@ class FrontierPolicy(TeamPolicy):
         if not self.exploration:
             return {a: np.zeros(2, np.float32) for a in self.team if a in observations}
         frontier = None
-        for a in self.team:
-            if a not in observations:
-                continue
-            k = self.index[a]
-            p = chart[k]
+        for a, k, p in self.members(observations, chart):
             tgt = self.target[a]
             need = tgt is None or self.t - self.planned_at[a] >= self.replan_every
             if tgt is not None and not need:

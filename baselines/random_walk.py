@@ -93,11 +93,7 @@ class RandomWalkPolicy(TeamPolicy):
 
     def act(self, observations, ent, occ, chart) -> dict:
         out = {}
-        for a in self.team:
-            if a not in observations:
-                continue
-            k = self.index[a]
-            p = chart[k]
+        for a, k, p in self.members(observations, chart):
             if self.heading[a] is None or self.t >= self.until[a] or not self._clear(occ, p, self.heading[a]):
                 self._new_heading(a, occ, p)
             th = self.heading[a]
