@@ -9,9 +9,9 @@ scenario); nothing reads the simulator or ``env.truth_free``.
   :mod:`coverage_env.policies.navigation`, the same code the reference policy drives with.
 * :meth:`TeamPolicy.drive`: the reference policy's safety and drive --
   :class:`~coverage_env.policies.control.WallGuard` on the observed occupancy and the
-  teammates' positions, :func:`~coverage_env.policies.control.unicycle_command`, no forward
-  drive into a teammate in front -- so every baseline gets the same low-level controller
-  and differs only in where it wants to go.
+  teammates' positions, then :func:`~coverage_env.policies.control.drive_action`
+  (turn-then-drive, no forward drive into a teammate in front) -- so every baseline gets the
+  same low-level controller and differs only in where it wants to go.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import math
 import numpy as np
 
 from coverage_env.exploration import exploration_fields
-from coverage_env.policies.control import TeammateStop, WallGuard, unicycle_command
+from coverage_env.policies.control import TeammateStop, WallGuard, drive_action
 from coverage_env.policies.navigation import ConfigurationSpace, carrot
 from coverage_env.tasks import GridFrame
 
@@ -128,11 +128,8 @@ class TeamPolicy:
         the reference policy does."""
         others = None if chart is None else np.delete(np.asarray(chart, float), k, axis=0)
         v = self.guard.apply(np.asarray(v_chart, float), p, occ, others)
-        vw = self.frames.to_world(v, vector=True)
-        lin, ang = unicycle_command(vw, float(pose[2]), self.max_linear[k], self.max_angular[k])
-        if others is not None:
-            lin = self.stop.apply(k, lin, pose, self.frames.to_world(others))
-        return np.array([lin / self.max_linear[k], ang / self.max_angular[k]], np.float32)
+        return drive_action(self.frames.to_world(v, vector=True), pose, self.max_linear[k], self.max_angular[k],
+                            stop=self.stop, k=k, others=None if others is None else self.frames.to_world(others))
 
     def density(self, ent, occ) -> np.ndarray:
         """Per-cell density the coverage functional uses, flattened row-major: ``1`` on the

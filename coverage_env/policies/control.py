@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-__all__ = ["unicycle_command", "teammate_ahead", "TeammateStop", "WallGuard"]
+__all__ = ["drive_action", "unicycle_command", "teammate_ahead", "TeammateStop", "WallGuard"]
 
 
 def unicycle_command(v_des: np.ndarray, yaw: float, max_linear: float, max_angular: float, *,
@@ -38,6 +38,19 @@ def unicycle_command(v_des: np.ndarray, yaw: float, max_linear: float, max_angul
     omega = max(-max_angular, min(max_angular, heading_gain * err))
     v = 0.0 if abs(err) > turn_in_place else min(max_linear, speed) * math.cos(err) ** 2
     return v, omega
+
+
+def drive_action(v_world, pose, max_linear: float, max_angular: float, *, stop: "TeammateStop | None" = None,
+                 k: int = 0, others=None) -> np.ndarray:
+    """The normalised env action ``(v / max_linear, omega / max_angular)`` (float32) that
+    tracks the world velocity ``v_world`` by turn-then-drive (:func:`unicycle_command`) from
+    ``pose`` ``(x, y, yaw)``; with ``stop`` and the teammates' world positions ``others``, no
+    forward drive into a teammate in front (robot ``k``'s wait).  The drive every policy of
+    the project shares."""
+    v, w = unicycle_command(v_world, float(pose[2]), max_linear, max_angular)
+    if stop is not None and others is not None:
+        v = stop.apply(k, v, pose, others)
+    return np.array([v / max_linear, w / max_angular], np.float32)
 
 
 def teammate_ahead(pose, others, body_radius: float, *, margin: float = 0.1,

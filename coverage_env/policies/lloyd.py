@@ -59,7 +59,7 @@ import numpy as np
 from scipy import ndimage
 
 from ..tasks import TeamGeometry, TeamPlanner
-from .control import TeammateStop, WallGuard, unicycle_command
+from .control import TeammateStop, WallGuard, drive_action
 from .navigation import ConfigurationSpace, carrot, frontier_cells
 
 __all__ = ["GeodesicLloydPolicy"]
@@ -200,10 +200,9 @@ class GeodesicLloydPolicy:
             pressed = (rob.mode == "lloyd" and wanted > 0.05
                        and float(np.linalg.norm(guarded)) < self.pressed_ratio * wanted)
             rob.pressed = rob.pressed + 1 if pressed else 0
-            v_world = self.planner.to_world(v_chart, vector=True)
-            v, w = unicycle_command(v_world, float(pose[2]), self.max_linear[k], self.max_angular[k])
-            v = self.stop.apply(k, v, pose, np.delete(positions, k, axis=0))  # turn, but do not drive into a teammate
-            actions[a] = np.array([v / self.max_linear[k], w / self.max_angular[k]], np.float32)
+            actions[a] = drive_action(self.planner.to_world(v_chart, vector=True), pose, self.max_linear[k],
+                                      self.max_angular[k], stop=self.stop, k=k,
+                                      others=np.delete(positions, k, axis=0))
         return actions
 
     def _law(self, u: np.ndarray, k: int) -> np.ndarray:

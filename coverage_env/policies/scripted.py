@@ -31,7 +31,7 @@ import numpy as np
 from scipy import ndimage
 
 from ..tasks import GridFrame
-from .control import WallGuard, unicycle_command
+from .control import WallGuard, drive_action
 
 __all__ = ["RoomKeeper"]
 
@@ -108,6 +108,5 @@ class RoomKeeper:
         n = float(np.linalg.norm(step))
         v = step / n * 0.6 * self.max_linear if n > 1e-9 else np.zeros(2)
         v = self.guard.apply(v, p, self._occ)
-        vw = self.planner.to_world(v, vector=True)
-        lin, ang = unicycle_command(vw, float(pose[2]), self.max_linear, self.max_angular)
-        return {self.agent: np.array([lin / self.max_linear, ang / self.max_angular], np.float32)}
+        return {self.agent: drive_action(self.planner.to_world(v, vector=True), pose, self.max_linear,
+                                         self.max_angular)}
