@@ -24,21 +24,36 @@ __all__ = ["main", "measure"]
 
 
 class _Timers:
+    """Wall time per label of wrapped callables; a callable wrapped ``inside`` a label counts
+    only while that label's callable runs.  :meth:`restore` puts the originals back."""
+
     def __init__(self) -> None:
         self.total = defaultdict(float)
+        self._active: set[str] = set()
+        self._patched: list[tuple] = []
 
-    def wrap(self, obj, name: str, label: str) -> None:
+    def wrap(self, obj, name: str, label: str, inside: str | None = None) -> None:
         fn = getattr(obj, name)
-        total = self.total
+        total, active = self.total, self._active
+        self._patched.append((obj, name, fn))
 
         def timed(*a, **k):
+            counts = inside is None or inside in active
+            active.add(label)
             t0 = time.perf_counter()
             try:
                 return fn(*a, **k)
             finally:
-                total[label] += time.perf_counter() - t0
+                if counts:
+                    total[label] += time.perf_counter() - t0
+                active.discard(label)
 
         setattr(obj, name, timed)
+
+    def restore(self) -> None:
+        for obj, name, fn in reversed(self._patched):
+            setattr(obj, name, fn)
+        self._patched.clear()
 
 
 def measure(scenario: str = "office_exploration", steps: int = 200, seed: int = 0, warmup: int = 20,
@@ -63,30 +78,8 @@ def measure(scenario: str = "office_exploration", steps: int = 200, seed: int = 
     tm.wrap(env, "_observations", "observations")
     from coverage_env.geometry import voronoi
 
-    sweep = voronoi.voronoi_sweep, voronoi.power_voronoi_sweep
-    in_planner = [False]
     for name in ("voronoi_sweep", "power_voronoi_sweep"):  # the sweeps' share of the team's tessellation
-        fn = getattr(voronoi, name)
-
-        def timed(*a, _fn=fn):
-            t0 = time.perf_counter()
-            try:
-                return _fn(*a)
-            finally:
-                if in_planner[0]:
-                    tm.total["  the sweep"] += time.perf_counter() - t0
-
-        setattr(voronoi, name, timed)
-    compute = env.planner._compute
-
-    def flagged(*a, **k):
-        in_planner[0] = True
-        try:
-            return compute(*a, **k)
-        finally:
-            in_planner[0] = False
-
-    env.planner._compute = flagged
+        tm.wrap(voronoi, name, "  the sweep", inside="tessellation")
     t_policy = 0.0
     n = 0
     t0 = time.perf_counter()
@@ -97,7 +90,7 @@ def measure(scenario: str = "office_exploration", steps: int = 200, seed: int = 
         obs, *_ = env.step(actions)
         n += 1
     wall = time.perf_counter() - t0
-    voronoi.voronoi_sweep, voronoi.power_voronoi_sweep = sweep
+    tm.restore()
     parts = {k: 1e3 * v / n for k, v in tm.total.items()}
     parts["policy"] = 1e3 * t_policy / n
     parts["other env"] = 1e3 * wall / n - sum(v for k, v in parts.items() if k != "  the sweep")
