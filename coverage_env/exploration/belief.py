@@ -158,7 +158,9 @@ def _apply_scans(L, ent, frozen, stamp, cstamp, sid0, call_id, changed,
                     cstamp[f] = call_id
                     changed[nchanged] = f
                     nchanged += 1
-        # pass 2: the cells each ray crossed, each at most once per scan
+        # pass 2: the cells each ray crossed, each at most once per scan.  The cell update is
+        # written out in both passes on purpose: an inlined helper taking the eight arrays
+        # made the whole update 2.2x slower (numba's reference counting; measured A/B)
         for j in range(a, b):
             c = cs[j - a, 0]
             s = cs[j - a, 1]
