@@ -189,3 +189,20 @@ def test_density_length_is_checked():
         coverage_gradient(s, t, -np.ones(100))
     with pytest.raises(ValueError, match="finite"):
         coverage_functional(s, t, np.full(100, np.nan))
+
+
+def test_check_finite_false_skips_the_value_scan_only():
+    """``check_finite=False`` gives the same moments for a valid density, lets a NaN through
+    unchecked (it is the caller's promise), and still rejects a wrong length."""
+    s = GridSpace.plane(np.ones((10, 10), bool))
+    t = geodesic_voronoi(s, [[2.5, 2.5], [7.5, 6.5]])
+    phi = np.random.default_rng(0).uniform(0.0, 2.0, 100)
+    a, b = cell_moments(s, t, phi), cell_moments(s, t, phi, check_finite=False)
+    np.testing.assert_array_equal(a.moment, b.moment)
+    np.testing.assert_array_equal(a.cost, b.cost)
+    phi[3] = np.nan
+    with pytest.raises(ValueError, match="finite"):
+        cell_moments(s, t, phi)
+    assert np.isnan(cell_moments(s, t, phi, check_finite=False).H)
+    with pytest.raises(ValueError, match="one value per free vertex"):
+        cell_moments(s, t, np.ones(99), check_finite=False)

@@ -47,8 +47,10 @@ __all__ = [
 ]
 
 
-def check_density(space: GridSpace, density) -> np.ndarray:
+def check_density(space: GridSpace, density, check_finite: bool = True) -> np.ndarray:
     """Validate a per-vertex density; ``None`` means ``phi = 1``.
+
+    ``check_finite=False`` checks the shape only (see :func:`cell_moments`).
 
     Raises
     ------
@@ -65,6 +67,8 @@ def check_density(space: GridSpace, density) -> np.ndarray:
             f"density has shape {np.shape(density)}, expected ({space.n_vertices},) "
             f"(one value per free vertex) or the grid shape {space.shape}"
         )
+    if not check_finite:
+        return np.ascontiguousarray(phi)
     bad = check_values(np.ascontiguousarray(phi))
     if bad == 1:
         raise ValueError("density must be finite")
@@ -96,9 +100,14 @@ class CellMoments:
         return float(self.cost.sum())
 
 
-def cell_moments(space: GridSpace, tess: Tessellation, density=None) -> CellMoments:
-    """Mass, first geodesic moment and coverage cost of each robot's cell (one pass)."""
-    phi = check_density(space, density)
+def cell_moments(space: GridSpace, tess: Tessellation, density=None, *, check_finite: bool = True) -> CellMoments:
+    """Mass, first geodesic moment and coverage cost of each robot's cell (one pass).
+
+    ``check_finite=False`` skips the scan of the density for NaN, inf and negative values
+    (its shape is still checked), like scipy's flag of that name: for densities valid by
+    construction, as eq. 10's (the scan costs nearly as much as the sums).
+    """
+    phi = check_density(space, density, check_finite)
     n = tess.n_robots
     mass, moment, cost = np.empty(n), np.empty((n, 2)), np.empty(n)
     cell_sums(tess.owner, tess.distance, tess.direction, phi, space.volume, tess.offsets, mass, moment, cost)

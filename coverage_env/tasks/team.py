@@ -223,7 +223,7 @@ class TeamPlanner(GridFrame):
             space = base.reweighted(zeta, blocked)
             ent = e
         tess = geodesic_voronoi(space, chart, self.offsets)
-        mom = cell_moments(space, tess, phi)
+        mom = cell_moments(space, tess, phi, check_finite=False)  # phi: eq. 10's or 1, valid by construction
         u = lloyd_velocity(space, tess, moments=mom)
         return TeamGeometry(space=space, tess=tess, moments=mom, phi=phi, entropy=ent, H=mom.H,
                             H_k=mom.cost.copy(), velocity=u, positions=chart)
