@@ -15,6 +15,7 @@ from pettingzoo.test.state_test import state_test
 
 import coverage_env
 from coverage_env.envs import INFO_KEYS
+from coverage_env.exploration import explored_fraction
 from coverage_env.tasks import scenario_names
 
 SCENARIOS = scenario_names()
@@ -115,13 +116,19 @@ def test_determinism_300_steps_bit_identical(office):
 
 
 def test_observed_maps_kept_at_changed_cells_equal_a_full_rebuild(office):
-    """The env updates its float32 maps at the cells each scan changed; after 60 steps they
-    equal the maps built from the whole belief, bit for bit, and so do the observations."""
+    """The env updates its float32 maps and its explored count at the cells each scan
+    changed; after 60 steps the maps equal those built from the whole belief, bit for bit,
+    and so do the observations; the explored fraction equals the full count every step."""
     rng = np.random.default_rng(1)
-    obs, _ = office.reset(seed=3)
-    for _ in range(60):
-        obs, *_ = office.step(_random_actions(office, rng))
+    obs, infos = office.reset(seed=3)
     b = office.belief
+    fractions = []
+    for _ in range(60):
+        full = explored_fraction(b.entropy, office.truth_free, office.scenario.tau)
+        assert infos["robot_0"]["explored_fraction"] == full
+        fractions.append(full)
+        obs, _, _, _, infos = office.step(_random_actions(office, rng))
+    assert fractions[-1] > 0.0  # cells did get explored along the way
     ent = np.clip((b.entropy * (1.0 / np.log(2.0))).astype(np.float32), 0.0, 1.0)
     occ = b.probability.astype(np.float32)
     assert np.count_nonzero(ent < 1.0) > 1000  # the scans did change the maps

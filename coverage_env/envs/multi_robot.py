@@ -92,7 +92,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from ..exploration import OccupancyBelief, explored_fraction
+from ..exploration import OccupancyBelief
 from ..maps import load_map
 from ..sim import MultiRobotSim, RobotConfig, SceneConfig, spawn_poses
 from ..tasks import Scenario, TeamGeometry, TeamPlanner, get_scenario
@@ -175,7 +175,11 @@ class CoverageParallelEnv(ParallelEnv):
         self._viewer = None
         self._warned_display = False
         self._t = 0
-        self._explored_key: int | None = None  # step of the cached explored fraction
+        # explored cells of the truth (entropy < tau there), kept at the cells the belief
+        # changed like the maps: the explored fraction is their count over the truth's
+        self._explored_now = np.zeros(self.grid.shape[0] * self.grid.shape[1], bool)
+        self._n_explored = 0
+        self._n_truth = int(self.truth_free.sum())
         self.geometry: TeamGeometry | None = None
 
     # ------------------------------------------------------------------ spaces
@@ -245,7 +249,6 @@ class CoverageParallelEnv(ParallelEnv):
         self._tracks = [[p[:2].copy()] for p in self.sim.poses()]
         if self.belief is not None:
             self.belief.reset()
-        self._explored_key = None
         self._sense(full=True)
         geo = self._geometry()
         self._H0 = max(geo.H, 1e-300)
@@ -324,7 +327,12 @@ class CoverageParallelEnv(ParallelEnv):
         # rays that end on another robot saw free space up to it, but no wall
         miss_only = [h & (self._robot_geom[np.maximum(g, 0)] >= 0) for h, g in zip(scan.hit, scan.geom)]
         self.belief.update(scan, miss_only=miss_only)
-        self._refresh_maps(slice(None) if full else self.belief.changed)
+        cells = slice(None) if full else self.belief.changed
+        self._refresh_maps(cells)
+        now = self.belief.entropy.ravel()[cells] < self.spec_.tau
+        now &= self.truth_free.ravel()[cells]
+        self._n_explored += int(np.count_nonzero(now)) - int(np.count_nonzero(self._explored_now[cells]))
+        self._explored_now[cells] = now
 
     def _refresh_maps(self, cells) -> None:
         """The observed maps at ``cells`` (flat indices, or a slice) from the belief: entropy
@@ -354,12 +362,11 @@ class CoverageParallelEnv(ParallelEnv):
         return geo
 
     def _explored(self, geo: TeamGeometry) -> float:
+        """What :func:`explored_fraction` gives for the belief and the truth, from the count
+        kept at the changed cells (the same integer ratio; a test holds them equal)."""
         if self.belief is None:
             return 1.0
-        if self._explored_key != self._t:  # once per step (termination and infos ask)
-            self._explored_key = self._t
-            self._explored_value = explored_fraction(self.belief.entropy, self.truth_free, self.spec_.tau)
-        return self._explored_value
+        return self._n_explored / self._n_truth if self._n_truth else 0.0
 
     def explored_fraction(self) -> float:
         """Fraction of the truly free, reachable planning cells explored so far."""
