@@ -50,8 +50,8 @@ def test_office_exploration_converges_within_the_episode():
 def test_l_shape_coverage_reaches_rest_near_the_point_robot_lloyd_optimum():
     """Physical robots under the reference policy vs the geometry layer's point-robot Lloyd
     descent from the same start: the env's final H may not be worse by more than 5 %
-    (measured on seed 0: 598.8 for the robots, against the point descent from their start; the robots
-    stop within rest_tol = 5 cm of their centroids)."""
+    (measured on seed 0: 598.9 for the robots at rest after 87 steps, against the point
+    descent from their start)."""
     env = coverage_env.parallel_env("l_shape_coverage")
     policy = GeodesicLloydPolicy(env)
     first, last, terminated, steps, track = _episode(env, policy, seed=0)
@@ -59,7 +59,25 @@ def test_l_shape_coverage_reaches_rest_near_the_point_robot_lloyd_optimum():
     start = track[0]
     ref = lloyd(env.planner.space, env.planner.to_chart(start), steps=300)
     assert last["H"] < 1.05 * ref.H[-1]
-    assert last["H"] < 0.75 * first["H"]               # measured 598.8 / 884.5 = 0.68 (seed 0)
+    assert last["H"] < 0.75 * first["H"]               # measured 598.9 / 884.5 = 0.68 (seed 0)
+
+
+def test_office_coverage_comes_to_rest():
+    """office_coverage ends at rest, not at truncation (measured, seed 0: at rest at step 199
+    with H 4882.4; the 400-step run ends at 4881.5).  Under the plain rule, every |u_k| below
+    rest_tol, it never did: robot 3 stays pressed towards a wall with |u| = 0.47, which the
+    criterion discounts (its rest_speed is small while its speed_ref is not)."""
+    env = coverage_env.parallel_env("office_coverage")
+    policy = GeodesicLloydPolicy(env)
+    obs, infos = env.reset(seed=0)
+    policy.reset()
+    while env.agents:
+        obs, _, term, trunc, infos = env.step(policy(obs))
+    assert all(term.values()) and not any(trunc.values())
+    last = [infos[a] for a in env.possible_agents]
+    assert all(i["at_rest"] == 1.0 and i["rest_speed"] < env.scenario.rest_tol for i in last)
+    assert max(i["speed_ref"] for i in last) > 5 * env.scenario.rest_tol   # the wall push
+    assert last[0]["step"] < 300
 
 
 def test_policy_needs_no_simulator_and_shares_the_envs_tessellation():

@@ -50,13 +50,16 @@ Infos (per agent; the same float keys at reset and at every step)
     reachable cells, entropy below ``tau``; 1 on coverage tasks), ``collisions`` (this robot
     touches a wall or a robot, 0/1), ``collisions_total``, ``reward_coverage``,
     ``reward_collision`` (the two terms of the reward), ``speed_ref`` (this robot's reference
-    speed ``|u_k|``), ``at_rest``, ``sim_failure`` (1 after a physics blow-up, which ends the
-    episode), ``step``.
+    speed ``|u_k|``), ``rest_speed`` (the length of its mean over the rest window, less the
+    push into a near wall: what the rest criterion compares), ``at_rest``, ``sim_failure`` (1
+    after a physics blow-up, which ends the episode), ``step``.
 
 Episode end
     Termination: exploration tasks when every reachable cell is explored (``explore_done``
     of them, 0.999 by default: a few cells beside walls may be crossed by no ray); coverage tasks
-    when the team is at rest (every ``|u_k| < rest_tol`` for ``rest_steps`` steps); any task
+    when the team is at rest: every ``rest_speed < rest_tol``, the mean taken over the last
+    ``rest_steps`` steps, the push into a wall within ``rest_wall`` removed
+    (:class:`~coverage_env.tasks.walls.RestMonitor`, which says why); any task
     on a physics failure.  Truncation: exactly at ``max_cycles``.  The final step's infos
     carry the episode's metrics.
 
@@ -96,6 +99,7 @@ from ..exploration import OccupancyBelief
 from ..maps import load_map
 from ..sim import MultiRobotSim, RobotConfig, SceneConfig, spawn_poses
 from ..tasks import Scenario, TeamGeometry, TeamPlanner, get_scenario
+from ..tasks.walls import RestMonitor
 
 __all__ = ["CoverageParallelEnv", "INFO_KEYS"]
 
@@ -103,7 +107,7 @@ LN2 = math.log(2.0)
 
 #: The info keys of every agent, at reset and at every step (all floats).
 INFO_KEYS = ("H", "H_k", "explored_fraction", "collisions", "collisions_total", "reward_coverage",
-             "reward_collision", "speed_ref", "at_rest", "sim_failure", "step")
+             "reward_collision", "speed_ref", "rest_speed", "at_rest", "sim_failure", "step")
 
 
 class CoverageParallelEnv(ParallelEnv):
@@ -162,6 +166,10 @@ class CoverageParallelEnv(ParallelEnv):
                                        tau_prime=s.tau_prime, occupied_threshold=s.occupied_threshold)
                        if self.exploration else None)
         self._robot_geom = self.sim.robot_geoms()
+        # walls for the rest criterion: the observed occupancy (the known map on coverage
+        # tasks), cells above the threshold that removes them from the graph
+        self._rest = RestMonitor(self.n, steps=s.rest_steps, tol=s.rest_tol, resolution=self.grid.resolution,
+                                 radius=s.rest_wall, threshold=s.occupied_threshold)
         # the team's maps as observed, float32 channel-last (entropy / ln 2, occupancy, a zero
         # channel for the robot's own cell): kept up to date at the cells the belief changed
         self._shared = np.zeros(self.grid.shape + (3,), np.float32)
@@ -243,7 +251,6 @@ class CoverageParallelEnv(ParallelEnv):
         self.sim.reset(poses)  # ValueError for a pose off the floor or overlapping robots
         self.agents = list(self.possible_agents)
         self._t = 0
-        self._rest = 0
         self._failed = False
         self._collisions_total = np.zeros(self.n)
         self._tracks = [[p[:2].copy()] for p in self.sim.poses()]
@@ -251,10 +258,12 @@ class CoverageParallelEnv(ParallelEnv):
             self.belief.reset()
         self._sense(full=True)
         geo = self._geometry()
+        self._rest.reset()
+        at_rest = self._rest.update(geo.velocity, geo.positions, self._occ32)
         self._H0 = max(geo.H, 1e-300)
         self._H_prev = geo.H
         contacts = self.sim.contacts()
-        info = self._infos(geo, contacts, 0.0, np.zeros(self.n), at_rest=False)
+        info = self._infos(geo, contacts, 0.0, np.zeros(self.n), at_rest=at_rest)
         return self._observations(), info
 
     def step(self, actions: dict):
@@ -282,9 +291,7 @@ class CoverageParallelEnv(ParallelEnv):
             self._H_prev = geo.H
         self._collisions_total += contacts
         r_col = -self.spec_.collision_penalty * float(contacts.sum()) + 0.0  # no -0.0
-        speed = np.linalg.norm(geo.velocity, axis=1)
-        self._rest = self._rest + 1 if np.all(speed < self.spec_.rest_tol) else 0
-        at_rest = self._rest >= self.spec_.rest_steps
+        at_rest = self._rest.update(geo.velocity, geo.positions, self._occ32)
         done = (self._explored(geo) >= self.spec_.explore_done) if self.exploration else at_rest
         done = done or failed
         trunc = self._t >= self.spec_.max_cycles
@@ -418,7 +425,8 @@ class CoverageParallelEnv(ParallelEnv):
                 "H": float(geo.H), "H_k": float(geo.H_k[k]), "explored_fraction": float(explored),
                 "collisions": float(contacts[k]), "collisions_total": float(self._collisions_total[k]),
                 "reward_coverage": float(r_cov), "reward_collision": float(r_col[k]),
-                "speed_ref": float(speed[k]), "at_rest": float(at_rest),
+                "speed_ref": float(speed[k]), "rest_speed": float(self._rest.speed[k]),
+                "at_rest": float(at_rest),
                 "sim_failure": float(self._failed), "step": float(self._t),
             }
         return infos

@@ -19,6 +19,8 @@ import math
 
 import numpy as np
 
+from ..tasks.walls import slide_off, walls_near
+
 __all__ = ["drive_action", "unicycle_command", "teammate_ahead", "TeammateStop", "WallGuard"]
 
 
@@ -125,20 +127,11 @@ class WallGuard:
         self.look_ahead = float(look_ahead)
         self.threshold = float(threshold)
         self.cone = float(cone)
-        r = int(math.ceil(max(slide_radius, look_ahead) / self.h)) + 1
-        di, dj = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="ij")
-        self._di, self._dj = di.ravel(), dj.ravel()
-        self._r = r
+        self._reach = max(self.slide_radius, self.look_ahead)
 
     def _walls_near(self, occ: np.ndarray, p: np.ndarray) -> np.ndarray:
         """Chart offsets (m) from ``p`` to the centres of nearby occupied cells, (M, 2)."""
-        ci, cj = int(p[0] // self.h), int(p[1] // self.h)
-        i, j = ci + self._di, cj + self._dj
-        inside = (i >= 0) & (i < self.shape[0]) & (j >= 0) & (j < self.shape[1])
-        wall = np.ones(i.shape, bool)   # outside the grid counts as wall
-        wall[inside] = occ[i[inside], j[inside]] > self.threshold
-        centres = (np.column_stack([i[wall], j[wall]]) + 0.5) * self.h
-        return centres - p
+        return walls_near(occ, p, self.h, self._reach, self.threshold)
 
     def apply(self, v_chart: np.ndarray, p_chart: np.ndarray, occ: np.ndarray,
               others: np.ndarray | None = None) -> np.ndarray:
@@ -157,13 +150,8 @@ class WallGuard:
         off = self._walls_near(occ, p_chart)
         if off.shape[0] == 0:
             return v
+        v = slide_off(v, off, self.h, self.slide_radius)
         dist = np.linalg.norm(off, axis=1) - 0.5 * self.h   # to the cell's near side, roughly
-        k = int(np.argmin(dist))
-        if dist[k] < self.slide_radius:
-            n = off[k] / max(np.linalg.norm(off[k]), 1e-9)
-            into = float(v @ n)
-            if into > 0:
-                v -= into * n
         speed = float(np.linalg.norm(v))
         if speed > 1e-9:
             d = v / speed

@@ -9,8 +9,8 @@ field (an unknown key is an error listing the valid ones).
 ======================================  ====  ======  =====  ==========================  ====
 name                                    map   robots  task   sensor radius (m)           T
 ======================================  ====  ======  =====  ==========================  ====
-``l_shape_coverage`` (v0)               lshape   3    cover  4.0                         300
-``office_coverage`` (v0)                office   4    cover  4.0                         400
+``l_shape_coverage`` (v1)               lshape   3    cover  4.0                         300
+``office_coverage`` (v1)                office   4    cover  4.0                         400
 ``office_exploration`` (v0)             office   4    expl.  4.0                         1500
 ``office_exploration_heterogeneous``    office   4    expl.  2.5, 4.0, 3.0, 5.0 (power)  1500
 ======================================  ====  ======  =====  ==========================  ====
@@ -32,7 +32,7 @@ Examples
 >>> get_scenario("office_exploration", n_robot=2)
 Traceback (most recent call last):
 ...
-ValueError: unknown scenario option 'n_robot'; valid options: cell_size, collision_penalty, eps_phi, eps_zeta, exclude_border, explore_done, external, free_thresh, lidar_rays, map, max_cycles, n_robots, obs_layout, occupied_threshold, p_hit, p_miss, render_size, rest_steps, rest_tol, sensor_radius, tau, tau_prime, window
+ValueError: unknown scenario option 'n_robot'; valid options: cell_size, collision_penalty, eps_phi, eps_zeta, exclude_border, explore_done, external, free_thresh, lidar_rays, map, max_cycles, n_robots, obs_layout, occupied_threshold, p_hit, p_miss, render_size, rest_steps, rest_tol, rest_wall, sensor_radius, tau, tau_prime, window
 """
 
 from __future__ import annotations
@@ -81,9 +81,12 @@ class Scenario:
     collision_penalty : float
         Reward per robot in contact with a wall or another robot (default 0: the reward is
         the coverage term alone, so an episode's rewards sum to ``1 - H_T / H_0``).
-    rest_tol, rest_steps : float, int
-        The team is at rest when every robot's reference velocity (distance to its cell's
-        geodesic centroid, m) stays below ``rest_tol`` for ``rest_steps`` steps.
+    rest_tol, rest_steps, rest_wall : float, int, float
+        The team is at rest when, for every robot, the mean of its reference velocity (the
+        step to its cell's geodesic centroid, m) over the last ``rest_steps`` steps, less the
+        push into a wall within ``rest_wall`` m, is shorter than ``rest_tol``
+        (:class:`~coverage_env.tasks.walls.RestMonitor`: a push a wall stops and a law that
+        chatters about a point move the robot nowhere).  Coverage tasks end there.
     explore_done : float
         Exploration is done (the episode terminates) when this fraction of the truly free,
         reachable cells is explored.  Not 1: on the office a strip of 15 cells (0.02 %)
@@ -119,6 +122,7 @@ class Scenario:
     collision_penalty: float = 0.0
     rest_tol: float = 0.05
     rest_steps: int = 10
+    rest_wall: float = 0.4
     explore_done: float = 0.999
     free_thresh: float | None = None
     exclude_border: bool = False
@@ -149,6 +153,8 @@ class Scenario:
             raise ValueError("eps_phi and eps_zeta must be positive")
         if not (0 < self.explore_done <= 1):
             raise ValueError(f"explore_done must be in (0, 1], got {self.explore_done!r}")
+        if not (self.rest_tol > 0 and self.rest_wall >= 0):
+            raise ValueError(f"need rest_tol > 0 and rest_wall >= 0, got {self.rest_tol!r}, {self.rest_wall!r}")
         if self.window < 8 or self.lidar_rays < 4 or self.rest_steps < 1 or self.render_size < 64:
             raise ValueError("window >= 8, lidar_rays >= 4, rest_steps >= 1, render_size >= 64")
 
@@ -191,13 +197,13 @@ SCENARIOS: dict[str, Scenario] = {
     s.name: s
     for s in (
         Scenario(
-            name="l_shape_coverage", version=0, task="coverage", map="lshape", n_robots=3,
+            name="l_shape_coverage", version=1, task="coverage", map="lshape", n_robots=3,
             max_cycles=300,
             description="The paper's Fig. 4 room (10 m x 10 m, L-shaped obstacle), known map, "
                         "uniform density: geodesic cells that wrap around the obstacle.",
         ),
         Scenario(
-            name="office_coverage", version=0, task="coverage", map="office", n_robots=4,
+            name="office_coverage", version=1, task="coverage", map="office", n_robots=4,
             max_cycles=400,
             description="The built-in office (14.2 m x 16.7 m, 284 x 333 cells), known map, "
                         "uniform density.",

@@ -1,0 +1,144 @@
+"""Walls near a robot on an observed occupancy grid, and the law's push into them.
+
+Two parts of the benchmark need the same rule: the reference policy's wall guard slides
+along walls instead of pressing into them, and the env's rest criterion does not count a
+push that a wall stops (:class:`RestMonitor`).  Both read the observed occupancy grid in
+chart coordinates (metres from the grid's lower-left corner, axes along the grid); cells
+outside the grid count as walls.
+
+* :func:`walls_near`: offsets from a point to the centres of the occupied cells in a square
+  window round it.
+* :func:`slide_off`: a velocity with its component into the nearest of those walls removed,
+  if that wall is within a radius.
+* :class:`RestMonitor`: the team is at rest when, for every robot, the mean over the last
+  ``steps`` control steps of its law velocity, less the push into a near wall, is shorter
+  than ``tol``.
+
+Why the mean and the wall: the discrete law is not continuous.  On the office map (coverage,
+seed 0) one robot stood 0.35 m from a wall its law pointed into with ``|u| = 0.47`` (the
+point-robot optimum lies behind the wall), and another chattered where its 2 x 2 seed stencil
+changes, ``u`` flipping between (-0.04, -0.13) and (0.04, 0.05) within 2 cm; the plain rule
+"every ``|u_k| < tol`` for ``steps`` steps" never held and the episode ran to truncation.  A
+chattering law whose mean is small moves the robot nowhere, and a push into a wall moves it
+nowhere either, so neither keeps the team from rest.
+
+Examples
+--------
+>>> import numpy as np
+>>> from coverage_env.tasks.walls import slide_off, walls_near
+>>> occ = np.zeros((20, 20), np.float32); occ[12:, :] = 1.0       # a wall from x = 0.6 m
+>>> off = walls_near(occ, np.array([0.525, 0.525]), 0.05, 0.4, 0.5)   # a cell centre
+>>> slide_off(np.array([1.0, 0.5]), off, 0.05, 0.4).round(6).tolist()  # the push into it goes
+[0.0, 0.5]
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+
+__all__ = ["RestMonitor", "slide_off", "walls_near"]
+
+
+@functools.lru_cache(maxsize=16)
+def _window(reach: float, resolution: float) -> tuple[np.ndarray, np.ndarray]:
+    """Cell offsets of the square window (read-only, shared)."""
+    r = int(math.ceil(reach / resolution)) + 1
+    di, dj = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="ij")
+    di, dj = di.ravel(), dj.ravel()
+    di.flags.writeable = dj.flags.writeable = False
+    return di, dj
+
+
+def walls_near(occ: np.ndarray, p: np.ndarray, resolution: float, reach: float, threshold: float) -> np.ndarray:
+    """Chart offsets (m) from ``p`` to the centres of the occupied cells (``occ >
+    threshold``, or outside the grid) within ``reach`` + one cell in each axis, shape (M, 2)."""
+    h = float(resolution)
+    di, dj = _window(float(reach), h)
+    ci, cj = int(p[0] // h), int(p[1] // h)
+    i, j = ci + di, cj + dj
+    nx, ny = occ.shape
+    inside = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
+    wall = np.ones(i.shape, bool)
+    wall[inside] = occ[i[inside], j[inside]] > threshold
+    centres = (np.column_stack([i[wall], j[wall]]) + 0.5) * h
+    return centres - p
+
+
+def slide_off(v: np.ndarray, off: np.ndarray, resolution: float, radius: float) -> np.ndarray:
+    """``v`` (a new array) less its component into the nearest wall of ``off`` (from
+    :func:`walls_near`) when that wall's near side, roughly its centre less half a cell, is
+    closer than ``radius``."""
+    v = np.array(v, dtype=float)
+    if off.shape[0] == 0:
+        return v
+    dist = np.linalg.norm(off, axis=1) - 0.5 * resolution
+    k = int(np.argmin(dist))
+    if dist[k] < radius:
+        n = off[k] / max(float(np.linalg.norm(off[k])), 1e-9)
+        into = float(v @ n)
+        if into > 0:
+            v -= into * n
+    return v
+
+
+class RestMonitor:
+    """Whether the team is at rest: the windowed mean of each robot's law velocity, less
+    its push into a wall within ``radius``, shorter than ``tol``.
+
+    Parameters
+    ----------
+    n : int
+        Robots.
+    steps : int
+        Window (control steps); no rest before it is full.  ``speed`` is the mean's length
+        over the window (over its filled part before that).
+    tol : float
+        Speed, in the law's units (m per unit gain: the step to the cell's centroid).
+    resolution : float
+        Grid cell size, m.
+    radius : float
+        Walls nearer than this take the push (the reference policy's guard uses 0.4 m).
+    threshold : float
+        Occupancy above which a cell is a wall.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> occ = np.zeros((20, 20), np.float32); occ[12:, :] = 1.0
+    >>> rest = RestMonitor(1, steps=2, tol=0.05, resolution=0.05, radius=0.4, threshold=0.5)
+    >>> p = np.array([[0.525, 0.525]])
+    >>> rest.update(np.array([[0.5, 0.0]]), p, occ), rest.speed.tolist()  # into the wall
+    (False, [0.0])
+    >>> rest.update(np.array([[0.3, 0.02]]), p, occ), rest.speed.round(3).tolist()
+    (True, [0.01])
+    >>> rest.update(np.array([[0.0, -0.3]]), p, occ), rest.speed.round(3).tolist()  # along it
+    (False, [0.14])
+    """
+
+    def __init__(self, n: int, *, steps: int, tol: float, resolution: float, radius: float,
+                 threshold: float) -> None:
+        if steps < 1:
+            raise ValueError(f"steps must be >= 1, got {steps!r}")
+        self.n, self.steps, self.tol = int(n), int(steps), float(tol)
+        self.resolution, self.radius, self.threshold = float(resolution), float(radius), float(threshold)
+        self.reset()
+
+    def reset(self) -> None:
+        """Empty the window."""
+        self._ring = np.zeros((self.steps, self.n, 2))
+        self._count = 0
+        self.speed = np.zeros(self.n)  # |mean| over the window (its filled part until it is full)
+
+    def update(self, velocity: np.ndarray, positions: np.ndarray, occ: np.ndarray) -> bool:
+        """Add one step's law velocities (n, 2) at chart ``positions`` (n, 2) on the
+        occupancy grid ``occ``; return whether the team is at rest."""
+        row = self._ring[self._count % self.steps]
+        for k in range(self.n):
+            off = walls_near(occ, positions[k], self.resolution, self.radius, self.threshold)
+            row[k] = slide_off(velocity[k], off, self.resolution, self.radius)
+        self._count += 1
+        self.speed = np.linalg.norm(self._ring[:min(self._count, self.steps)].mean(axis=0), axis=1)
+        return self._count >= self.steps and bool(np.all(self.speed < self.tol))
