@@ -34,37 +34,40 @@ Examples
 
 from __future__ import annotations
 
-import functools
 import math
 
 import numpy as np
+from numba import njit
 
 __all__ = ["RestMonitor", "slide_off", "walls_near"]
 
 
-@functools.lru_cache(maxsize=16)
-def _window(reach: float, resolution: float) -> tuple[np.ndarray, np.ndarray]:
-    """Cell offsets of the square window (read-only, shared)."""
-    r = int(math.ceil(reach / resolution)) + 1
-    di, dj = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="ij")
-    di, dj = di.ravel(), dj.ravel()
-    di.flags.writeable = dj.flags.writeable = False
-    return di, dj
-
-
 def walls_near(occ: np.ndarray, p: np.ndarray, resolution: float, reach: float, threshold: float) -> np.ndarray:
     """Chart offsets (m) from ``p`` to the centres of the occupied cells (``occ >
-    threshold``, or outside the grid) within ``reach`` + one cell in each axis, shape (M, 2)."""
+    threshold``, or outside the grid) within ``reach`` + one cell in each axis, shape (M, 2),
+    in row-major window order."""
     h = float(resolution)
-    di, dj = _window(float(reach), h)
+    r = int(math.ceil(float(reach) / h)) + 1
     ci, cj = int(p[0] // h), int(p[1] // h)
-    i, j = ci + di, cj + dj
+    out = np.empty(((2 * r + 1) ** 2, 2))
+    m = _walls_near(occ, float(p[0]), float(p[1]), h, ci, cj, r, float(threshold), out)
+    return out[:m]
+
+
+@njit(cache=True, nogil=True)
+def _walls_near(occ, px, py, h, ci, cj, r, threshold, out):  # pragma: no cover - jit
     nx, ny = occ.shape
-    inside = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
-    wall = np.ones(i.shape, bool)
-    wall[inside] = occ[i[inside], j[inside]] > threshold
-    centres = (np.column_stack([i[wall], j[wall]]) + 0.5) * h
-    return centres - p
+    m = 0
+    for di in range(-r, r + 1):
+        i = ci + di
+        for dj in range(-r, r + 1):
+            j = cj + dj
+            if 0 <= i < nx and 0 <= j < ny and not occ[i, j] > threshold:
+                continue
+            out[m, 0] = (i + 0.5) * h - px
+            out[m, 1] = (j + 0.5) * h - py
+            m += 1
+    return m
 
 
 def slide_off(v: np.ndarray, off: np.ndarray, resolution: float, radius: float) -> np.ndarray:
