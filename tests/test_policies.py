@@ -64,7 +64,7 @@ def test_l_shape_coverage_reaches_rest_near_the_point_robot_lloyd_optimum():
 
 def test_office_coverage_comes_to_rest():
     """office_coverage ends at rest, not at truncation (measured, seed 0: at rest at step 199
-    with H 4882.4; the 400-step run ends at 4881.5).  Under the plain rule, every |u_k| below
+    with H 4883.6; the 400-step run ends at 4881.5).  Under the plain rule, every |u_k| below
     rest_tol, it never did: robot 3 stays pressed towards a wall with |u| = 0.47, which the
     criterion discounts (its rest_speed is small while its speed_ref is not)."""
     env = coverage_env.parallel_env("office_coverage")
