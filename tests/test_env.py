@@ -204,6 +204,9 @@ def test_unknown_override_and_bad_start_poses():
         coverage_env.parallel_env("office_coverage", max_cycle=3)
     with pytest.raises(ValueError, match="unknown scenario"):
         coverage_env.parallel_env("office_explore")
+    for bad in ({"rest_tol": 0.0}, {"rest_wall": -0.1}):
+        with pytest.raises(ValueError, match="rest_tol > 0 and rest_wall >= 0"):
+            coverage_env.parallel_env("office_coverage", **bad)
     env = _env("l_shape_coverage")
     with pytest.raises(ValueError, match="floor"):
         env.reset(options={"poses": [[3.5, 3.5, 0.0], [1.0, 1.0, 0.0], [2.0, 1.0, 0.0]]})  # in the L
