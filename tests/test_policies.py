@@ -290,33 +290,55 @@ def test_commitment_covers_the_drive_and_unseen_targets_are_left_for_a_while():
 def test_view_points_see_a_frontier_slot_narrower_than_the_robot():
     """A 0.2 m slot (the configuration space closes it: 2 x 0.22 m clearance) still to be
     seen: each view point is a free configuration within ``view_reach`` of a frontier cell
-    in the slot, with no believed wall on the straight line (one behind the slot's wall does
-    not count); with no such frontier, none."""
+    in the slot, with no believed wall on the straight line, in a part of the configuration
+    space a robot stands in.  The nearest configuration first; where it is behind the slot's
+    wall, the nearest one that sees (down the slot from its mouth); none beyond reach, none
+    for a robot shut in elsewhere, none without a frontier."""
     pol = _small_policy()
     nx, ny = pol.shape
     occ = np.zeros((nx, ny), np.float32)
     ent = np.zeros((nx, ny), np.float32)
     occ[30:, 18] = occ[30:, 23] = 1.0                    # the slot's walls
     ent[30:, 19:23] = 1.0                                # its inside unseen
-    nav = pol.cspace.space(occ, [[0.5, 0.5]], pol.scenario.occupied_threshold, key=1)
+    robot = [[0.5, 0.5]]
+    nav = pol.cspace.space(occ, robot, pol.scenario.occupied_threshold, key=1)
     pol._maps, pol._frontier_cache, pol._views = (ent, occ), None, None
     allowed = np.ones(nx * ny, bool)
-    stands, watched = pol._view_points(nav, occ, allowed)
-    assert stands is not None and len(stands) > 0
-    assert not nav.blocked[stands].any() and nav.blocked[watched].all()
-    assert np.all(pol._frontier().ravel()[watched])
     c = pol.cspace.base.coords
-    assert np.all(np.linalg.norm(c[stands] - c[watched], axis=1) <= pol.view_reach + 1e-9)
-    for s, w in zip(stands, watched):                     # line of sight over believed free cells
-        for t in np.linspace(0.0, 1.0, 40)[1:-1]:
-            i, j = np.rint(np.array(divmod(s, ny)) * (1 - t) + np.array(divmod(w, ny)) * t).astype(int)
-            assert occ[i, j] <= 0.5 or (i * ny + j) == w
+
+    def check(stands, watched):
+        assert stands is not None and len(stands) > 0
+        assert not nav.blocked[stands].any() and nav.blocked[watched].all()
+        assert np.all(pol._frontier().ravel()[watched])
+        assert np.all(np.linalg.norm(c[stands] - c[watched], axis=1) <= pol.view_reach + 1e-9)
+        for s, w in zip(stands, watched):                 # line of sight over believed free cells
+            for t in np.linspace(0.0, 1.0, 40)[1:-1]:
+                i, j = np.rint(np.array(divmod(s, ny)) * (1 - t) + np.array(divmod(w, ny)) * t).astype(int)
+                assert occ[i, j] <= 0.5 or (i * ny + j) == w
+
+    check(*pol._view_points(nav, occ, allowed, robot))
     # the slot seen 0.5 m deep: its frontier's nearest free configuration is beside the slot,
-    # behind its wall, so that one does not count (only the nearest is tried: none is left)
+    # behind its wall; the nearest that sees it is in front of the mouth, down the slot
     ent[30:40, 19:23] = 0.0
     pol._frontier_cache, pol._views = None, None
     assert pol._frontier()[40, 19:23].all()
-    assert pol._view_points(nav, occ, allowed) == (None, None)
+    stands, watched = pol._view_points(nav, occ, allowed, robot)
+    check(stands, watched)
+    assert set(watched // ny) == {40} and np.all(stands // ny < 30) and np.all(np.abs(stands % ny - 20.5) < 2)
+    # a robot shut in a box elsewhere: the mouth is in no robot's part, so no view point
+    box = occ.copy()
+    box[2:17, 2] = box[2:17, 16] = box[2, 2:17] = box[16, 2:17] = 1.0
+    inside = [[0.475, 0.475]]
+    nav_box = pol.cspace.space(box, inside, pol.scenario.occupied_threshold, key=2)
+    pol._views = None
+    assert pol._view_points(nav_box, box, allowed, inside) == (None, None)
+    pol._views = None
+    assert pol._view_points(nav_box, box, allowed, inside + [[0.5, 1.7]])[0] is not None
+    # seen 1.4 m deep: the mouth is 1.65 m from the frontier, beyond view_reach
+    ent[30:58, 19:23] = 0.0
+    pol._frontier_cache, pol._views = None, None
+    assert pol._frontier()[58, 19:23].all()
+    assert pol._view_points(nav, occ, allowed, robot) == (None, None)
     pol._frontier_cache, pol._views = None, None
     pol._maps = (np.zeros_like(ent), occ)                # all seen: no frontier, no view point
-    assert pol._view_points(nav, occ, allowed) == (None, None)
+    assert pol._view_points(nav, occ, allowed, robot) == (None, None)

@@ -23,7 +23,8 @@
    back: 300-step swings, 54.5 % explored); a target not seen by then is left for
    ``retry_steps``.  When no frontier cell is reachable, the robot goes to a free
    configuration within ``view_reach`` that sees one the configuration space excludes
-   (narrow gaps, next to walls); when there is nothing at all and the law presses into a
+   (narrow gaps, next to walls): the nearest, else the nearest that sees it from a part of
+   the configuration space a robot stands in; when there is nothing at all and the law presses into a
    wall, it stands instead of pushing (Intel: thousands of robot-steps in contact).
 3. **Safety and drive**: the component of the velocity into the nearest wall the team has
    seen is dropped and the speed is capped by the clearance ahead
@@ -56,6 +57,7 @@ from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 from scipy import ndimage
 
 from ..tasks import TeamGeometry, TeamPlanner
@@ -371,7 +373,7 @@ class GeodesicLloydPolicy:
                 best = -1
         watch = best
         if best < 0:  # none the robot can reach: a place it can reach that sees one
-            stand, watch_of = self._view_points(nav, occ, allowed)
+            stand, watch_of = self._view_points(nav, occ, allowed, geo.positions)
             if stand is None:
                 return False
             mask = np.zeros(nav.blocked.shape, bool)
@@ -388,11 +390,16 @@ class GeodesicLloydPolicy:
         rob.until = max(rob.until, self._t + self._travel_steps(rob, p, k))
         return True
 
-    def _view_points(self, nav, occ, allowed):
+    def _view_points(self, nav, occ, allowed, positions):
         """Frontier cells inside the configuration space's obstacles (narrow gaps, next to
-        walls) paired with the nearest free configuration within ``view_reach`` that sees
-        them (no believed wall on the straight line): ``(stands, watched)`` vertex arrays,
-        or ``(None, None)``.  Once per step."""
+        walls) paired with a free configuration within ``view_reach`` that sees them (no
+        believed wall on the straight line): ``(stands, watched)`` vertex arrays, or
+        ``(None, None)``.  Once per step.
+
+        The nearest free configuration is tried first.  Where it does not see the cell, or
+        lies in a part of the configuration space no robot stands in (a pocket behind the
+        gap), the nearest one within ``view_reach`` that does and that a robot's part holds
+        is taken instead (``_nearest_view``, compiled)."""
         if self._views is not None:
             return self._views
         self._views = (None, None)
@@ -400,20 +407,56 @@ class GeodesicLloydPolicy:
         if f.size == 0 or nav.blocked.all():
             return self._views
         nx, ny = self.shape
-        dist, (si, sj) = ndimage.distance_transform_edt(nav.blocked.reshape(self.shape), return_indices=True)
+        blocked = nav.blocked.reshape(self.shape)
+        dist, (si, sj) = ndimage.distance_transform_edt(blocked, return_indices=True)
         fi, fj = f // ny, f % ny
         keep = dist[fi, fj] * self.h <= self.view_reach
         fi, fj, f = fi[keep], fj[keep], f[keep]
         si, sj = si[fi, fj], sj[fi, fj]
-        n = int(math.ceil(self.view_reach / self.h)) * 2 + 2
-        s = np.linspace(0.0, 1.0, n)[1:-1]
+        s = self._sight_samples()
         li = np.rint(si[:, None] + (fi - si)[:, None] * s[None]).astype(int)
         lj = np.rint(sj[:, None] + (fj - sj)[:, None] * s[None]).astype(int)
         inner = (li != fi[:, None]) | (lj != fj[:, None])
         seen = ~((occ[li, lj] > 0.5) & inner).any(axis=1)  # no cell more likely wall than free
+        # the parts of the configuration space the robots stand in
+        part, _ = ndimage.label(~blocked)
+        ours = np.zeros(int(part.max()) + 1, bool)
+        for p in positions:
+            ci, cj = self.cspace.cell(p)
+            ours[part[ci, cj]] = True
+        ours[0] = False
+        usable = seen & ours[part[si, sj]]
+        retry = np.flatnonzero(~usable)
+        if retry.size:
+            di, dj = self._view_offsets()
+            out = np.full((retry.size, 2), -1, np.int64)
+            _nearest_view(fi[retry], fj[retry], di, dj, ours[part], occ, s, out)
+            got = out[:, 0] >= 0
+            si, sj = si.copy(), sj.copy()
+            si[retry[got]], sj[retry[got]] = out[got, 0], out[got, 1]
+            seen = seen.copy()
+            seen[retry[got]] = True
         if seen.any():
             self._views = ((si * ny + sj)[seen], f[seen])
         return self._views
+
+    def _sight_samples(self) -> np.ndarray:
+        """Fractions along a line of sight at which its cells are tested (ends excluded)."""
+        n = int(math.ceil(self.view_reach / self.h)) * 2 + 2
+        return np.linspace(0.0, 1.0, n)[1:-1]
+
+    def _view_offsets(self) -> tuple[np.ndarray, np.ndarray]:
+        """Cell offsets within ``view_reach``, nearest first (ties: row-major)."""
+        if getattr(self, "_offsets_cache", None) is None:
+            r = int(math.ceil(self.view_reach / self.h))
+            di, dj = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="ij")
+            di, dj = di.ravel(), dj.ravel()
+            d2 = di * di + dj * dj
+            keep = np.sqrt(d2.astype(np.float64)) * self.h <= self.view_reach
+            di, dj, d2 = di[keep], dj[keep], d2[keep]
+            order = np.lexsort((dj, di, d2))
+            self._offsets_cache = (di[order].astype(np.int64), dj[order].astype(np.int64))
+        return self._offsets_cache
 
     def _travel_steps(self, rob: _Robot, p, k) -> int:
         """Steps to drive the planned path to the target (``travel_slack`` times its length
@@ -444,3 +487,29 @@ class GeodesicLloydPolicy:
         if rob.to_target is None:
             return np.zeros(2)
         return carrot(rob.to_target, p, self.cspace, self.cspace.base.coords[rob.target], self.max_linear[k])
+
+
+@njit(cache=True, nogil=True)
+def _nearest_view(fi, fj, di, dj, usable, occ, s, out):  # pragma: no cover - jit
+    """For each frontier cell ``(fi, fj)``: the first cell at the offsets ``(di, dj)``
+    (nearest first) that is ``usable`` and sees it -- no cell with ``occ > 0.5`` on the
+    straight line at the fractions ``s``, the frontier cell itself excepted (the test of
+    ``GeodesicLloydPolicy._view_points``); ``out`` gets its ``(i, j)`` or stays ``-1``."""
+    nx, ny = usable.shape
+    for m in range(fi.shape[0]):
+        a, b = fi[m], fj[m]
+        for q in range(di.shape[0]):
+            i, j = a + di[q], b + dj[q]
+            if i < 0 or i >= nx or j < 0 or j >= ny or not usable[i, j]:
+                continue
+            clear = True
+            for t in range(s.shape[0]):
+                li = np.int64(np.rint(i + (a - i) * s[t]))
+                lj = np.int64(np.rint(j + (b - j) * s[t]))
+                if (li != a or lj != b) and occ[li, lj] > 0.5:
+                    clear = False
+                    break
+            if clear:
+                out[m, 0] = i
+                out[m, 1] = j
+                break
