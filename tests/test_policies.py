@@ -342,3 +342,25 @@ def test_view_points_see_a_frontier_slot_narrower_than_the_robot():
     pol._frontier_cache, pol._views = None, None
     pol._maps = (np.zeros_like(ent), occ)                # all seen: no frontier, no view point
     assert pol._view_points(nav, occ, allowed, robot) == (None, None)
+
+
+def test_planner_cache_key_compares_maps_as_array_equal_does():
+    """The one-pass comparison of the cached maps (strided channels of one image, as in the
+    observations) agrees with ``np.array_equal`` on both: -0 equals 0, NaN differs from
+    itself, one changed cell in either map is a miss, and ``None`` matches only ``None``."""
+    from coverage_env.tasks.team import _same_maps
+
+    img = np.random.default_rng(0).random((7, 5, 3)).astype(np.float32)
+    e, o = img[..., 0], img[..., 1]
+    ce, co = e.copy(), o.copy()
+    assert _same_maps(ce, co, e, o)
+    for ch, (i, j), value in ((0, (3, 2), 0.5), (1, (6, 4), 0.25)):
+        other = img.copy()
+        other[i, j, ch] = value
+        assert not _same_maps(ce, co, other[..., 0], other[..., 1])
+    z = np.zeros((2, 2), np.float32)
+    assert _same_maps(z, z, -z, z)
+    nan = np.full((2, 2), np.nan, np.float32)
+    assert not _same_maps(nan, z, nan, z) and not np.array_equal(nan, nan)
+    assert not _same_maps(z, z, np.zeros((2, 3), np.float32), z)
+    assert _same_maps(None, None, None, None) and not _same_maps(None, None, z, z)
