@@ -151,6 +151,7 @@ class GeodesicLloydPolicy:
         self.travel_slack, self.view_steps = float(travel_slack), int(view_steps)
         self.retry_steps = int(retry_steps)
         self.view_reach = float(view_reach)
+        self._sight, self._view_offsets = _view_geometry(self.view_reach, self.h)
         self.dt = float(getattr(env, "control_dt", 0.1))  # the env's static description
         self.cspace = ConfigurationSpace(grid.shape, grid.resolution, env.body_radius, margin=margin,
                                          lookahead=lookahead)
@@ -406,18 +407,16 @@ class GeodesicLloydPolicy:
         f = np.flatnonzero(self._frontier().ravel() & nav.blocked & allowed)
         if f.size == 0 or nav.blocked.all():
             return self._views
-        nx, ny = self.shape
+        ny = self.shape[1]
         blocked = nav.blocked.reshape(self.shape)
         dist, (si, sj) = ndimage.distance_transform_edt(blocked, return_indices=True)
         fi, fj = f // ny, f % ny
         keep = dist[fi, fj] * self.h <= self.view_reach
         fi, fj, f = fi[keep], fj[keep], f[keep]
         si, sj = si[fi, fj], sj[fi, fj]
-        s = self._sight_samples()
-        li = np.rint(si[:, None] + (fi - si)[:, None] * s[None]).astype(int)
-        lj = np.rint(sj[:, None] + (fj - sj)[:, None] * s[None]).astype(int)
-        inner = (li != fi[:, None]) | (lj != fj[:, None])
-        seen = ~((occ[li, lj] > 0.5) & inner).any(axis=1)  # no cell more likely wall than free
+        s = self._sight
+        seen = np.empty(f.size, bool)
+        _sees_each(si, sj, fi, fj, occ, s, seen)  # no cell more likely wall than free on the line
         # the parts of the configuration space the robots stand in
         part, _ = ndimage.label(~blocked)
         ours = np.zeros(int(part.max()) + 1, bool)
@@ -428,35 +427,15 @@ class GeodesicLloydPolicy:
         usable = seen & ours[part[si, sj]]
         retry = np.flatnonzero(~usable)
         if retry.size:
-            di, dj = self._view_offsets()
+            di, dj = self._view_offsets
             out = np.full((retry.size, 2), -1, np.int64)
             _nearest_view(fi[retry], fj[retry], di, dj, ours[part], occ, s, out)
             got = out[:, 0] >= 0
-            si, sj = si.copy(), sj.copy()
             si[retry[got]], sj[retry[got]] = out[got, 0], out[got, 1]
-            seen = seen.copy()
             seen[retry[got]] = True
         if seen.any():
             self._views = ((si * ny + sj)[seen], f[seen])
         return self._views
-
-    def _sight_samples(self) -> np.ndarray:
-        """Fractions along a line of sight at which its cells are tested (ends excluded)."""
-        n = int(math.ceil(self.view_reach / self.h)) * 2 + 2
-        return np.linspace(0.0, 1.0, n)[1:-1]
-
-    def _view_offsets(self) -> tuple[np.ndarray, np.ndarray]:
-        """Cell offsets within ``view_reach``, nearest first (ties: row-major)."""
-        if getattr(self, "_offsets_cache", None) is None:
-            r = int(math.ceil(self.view_reach / self.h))
-            di, dj = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="ij")
-            di, dj = di.ravel(), dj.ravel()
-            d2 = di * di + dj * dj
-            keep = np.sqrt(d2.astype(np.float64)) * self.h <= self.view_reach
-            di, dj, d2 = di[keep], dj[keep], d2[keep]
-            order = np.lexsort((dj, di, d2))
-            self._offsets_cache = (di[order].astype(np.int64), dj[order].astype(np.int64))
-        return self._offsets_cache
 
     def _travel_steps(self, rob: _Robot, p, k) -> int:
         """Steps to drive the planned path to the target (``travel_slack`` times its length
@@ -489,12 +468,44 @@ class GeodesicLloydPolicy:
         return carrot(rob.to_target, p, self.cspace, self.cspace.base.coords[rob.target], self.max_linear[k])
 
 
+def _view_geometry(reach: float, h: float):
+    """The fractions along a line of sight at which its cells are tested (ends excluded),
+    and the cell offsets within ``reach``, nearest first (ties: row-major)."""
+    r = int(math.ceil(reach / h))
+    sight = np.linspace(0.0, 1.0, 2 * r + 2)[1:-1]
+    di, dj = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="ij")
+    di, dj = di.ravel(), dj.ravel()
+    d2 = di * di + dj * dj
+    keep = np.sqrt(d2.astype(np.float64)) * h <= reach
+    di, dj, d2 = di[keep], dj[keep], d2[keep]
+    order = np.lexsort((dj, di, d2))
+    return sight, (di[order].astype(np.int64), dj[order].astype(np.int64))
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _sees(i, j, a, b, occ, s):  # pragma: no cover - jit
+    """Whether cell ``(i, j)`` sees cell ``(a, b)``: no cell with ``occ > 0.5`` on the
+    straight line between their centres at the fractions ``s``, ``(a, b)`` itself excepted."""
+    for t in range(s.shape[0]):
+        li = np.int64(np.rint(i + (a - i) * s[t]))
+        lj = np.int64(np.rint(j + (b - j) * s[t]))
+        if (li != a or lj != b) and occ[li, lj] > 0.5:
+            return False
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _sees_each(si, sj, fi, fj, occ, s, out):  # pragma: no cover - jit
+    """``out[m]``: whether ``(si[m], sj[m])`` sees ``(fi[m], fj[m])`` (:func:`_sees`)."""
+    for m in range(fi.shape[0]):
+        out[m] = _sees(si[m], sj[m], fi[m], fj[m], occ, s)
+
+
 @njit(cache=True, nogil=True)
 def _nearest_view(fi, fj, di, dj, usable, occ, s, out):  # pragma: no cover - jit
     """For each frontier cell ``(fi, fj)``: the first cell at the offsets ``(di, dj)``
-    (nearest first) that is ``usable`` and sees it -- no cell with ``occ > 0.5`` on the
-    straight line at the fractions ``s``, the frontier cell itself excepted (the test of
-    ``GeodesicLloydPolicy._view_points``); ``out`` gets its ``(i, j)`` or stays ``-1``."""
+    (nearest first) that is ``usable`` and sees it (:func:`_sees`); ``out`` gets its
+    ``(i, j)`` or stays ``-1``."""
     nx, ny = usable.shape
     for m in range(fi.shape[0]):
         a, b = fi[m], fj[m]
@@ -502,14 +513,7 @@ def _nearest_view(fi, fj, di, dj, usable, occ, s, out):  # pragma: no cover - ji
             i, j = a + di[q], b + dj[q]
             if i < 0 or i >= nx or j < 0 or j >= ny or not usable[i, j]:
                 continue
-            clear = True
-            for t in range(s.shape[0]):
-                li = np.int64(np.rint(i + (a - i) * s[t]))
-                lj = np.int64(np.rint(j + (b - j) * s[t]))
-                if (li != a or lj != b) and occ[li, lj] > 0.5:
-                    clear = False
-                    break
-            if clear:
+            if _sees(i, j, a, b, occ, s):
                 out[m, 0] = i
                 out[m, 1] = j
                 break
