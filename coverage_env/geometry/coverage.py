@@ -67,9 +67,10 @@ def check_density(space: GridSpace, density, check_finite: bool = True) -> np.nd
             f"density has shape {np.shape(density)}, expected ({space.n_vertices},) "
             f"(one value per free vertex) or the grid shape {space.shape}"
         )
+    phi = np.ascontiguousarray(phi)
     if not check_finite:
-        return np.ascontiguousarray(phi)
-    bad = check_values(np.ascontiguousarray(phi))
+        return phi
+    bad = check_values(phi)
     if bad == 1:
         raise ValueError("density must be finite")
     if bad == 2:

@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from ..tasks.walls import slide_off, walls_near
+from ..tasks.walls import slide_off, wall_distances, walls_near
 
 __all__ = ["drive_action", "unicycle_command", "teammate_ahead", "TeammateStop", "WallGuard"]
 
@@ -150,8 +150,8 @@ class WallGuard:
         off = self._walls_near(occ, p_chart)
         if off.shape[0] == 0:
             return v
-        v = slide_off(v, off, self.h, self.slide_radius)
-        dist = np.linalg.norm(off, axis=1) - 0.5 * self.h   # to the cell's near side, roughly
+        dist = wall_distances(off, self.h)   # to the cell's near side, roughly
+        v = slide_off(v, off, self.h, self.slide_radius, dist=dist)
         speed = float(np.linalg.norm(v))
         if speed > 1e-9:
             d = v / speed

@@ -9,7 +9,7 @@ outside the grid count as walls.
 * :func:`walls_near`: offsets from a point to the centres of the occupied cells in a square
   window round it.
 * :func:`slide_off`: a velocity with its component into the nearest of those walls removed,
-  if that wall is within a radius.
+  if that wall is within a radius (:func:`wall_distances`).
 * :class:`RestMonitor`: the team is at rest when, for every robot, the mean over the last
   ``steps`` control steps of its law velocity, less the push into a near wall, is shorter
   than ``tol``.
@@ -39,7 +39,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["RestMonitor", "slide_off", "walls_near"]
+__all__ = ["RestMonitor", "slide_off", "wall_distances", "walls_near"]
 
 
 def walls_near(occ: np.ndarray, p: np.ndarray, resolution: float, reach: float, threshold: float) -> np.ndarray:
@@ -70,14 +70,22 @@ def _walls_near(occ, px, py, h, ci, cj, r, threshold, out):  # pragma: no cover 
     return m
 
 
-def slide_off(v: np.ndarray, off: np.ndarray, resolution: float, radius: float) -> np.ndarray:
+def wall_distances(off: np.ndarray, resolution: float) -> np.ndarray:
+    """Distance (m) from the point to each wall cell of ``off`` (from :func:`walls_near`):
+    its centre's less half a cell, roughly its near side."""
+    return np.linalg.norm(off, axis=1) - 0.5 * resolution
+
+
+def slide_off(v: np.ndarray, off: np.ndarray, resolution: float, radius: float, *,
+              dist: np.ndarray | None = None) -> np.ndarray:
     """``v`` (a new array) less its component into the nearest wall of ``off`` (from
-    :func:`walls_near`) when that wall's near side, roughly its centre less half a cell, is
-    closer than ``radius``."""
+    :func:`walls_near`) when that wall (:func:`wall_distances`, or ``dist`` where the caller
+    has them) is closer than ``radius``."""
     v = np.array(v, dtype=float)
     if off.shape[0] == 0:
         return v
-    dist = np.linalg.norm(off, axis=1) - 0.5 * resolution
+    if dist is None:
+        dist = wall_distances(off, resolution)
     k = int(np.argmin(dist))
     if dist[k] < radius:
         n = off[k] / max(float(np.linalg.norm(off[k])), 1e-9)
