@@ -14,7 +14,9 @@ Why the pieces are as they are
   neighbours are ``v + offset[j]`` (through ``remap`` only where an axis wraps: the
   wrapped cell for periodic ghosts); ``emask[v]`` holds one bit per existing edge (no
   corner cutting, no edge into an obstacle), and edge costs come from a deduplicated table
-  ``ctab[crow[v], j]`` (one row for the plane, one per grid row for the sphere and torus).
+  ``ctab[crow[v], j]`` (one per grid row for the sphere and torus; where every vertex's
+  costs agree, as on the plane, a single row and no ``crow``: one load less per vertex,
+  4 % of an office sweep, measured).
   What a relaxation touches per vertex is a few bytes, which is what makes the sweep fast:
   the big per-vertex tables of a general graph miss the cache once per vertex.  Hot indices
   are cast to unsigned integers: numba then emits no negative-index wraparound test per
@@ -116,7 +118,7 @@ def power_voronoi_sweep(
     # axis wraps (periodic ghosts); None on other spaces (numba prunes the lookup: v + poff[j])
     emask,  # (Np,) int32 bit j: edge slot j exists (bit K: the extra edge)
     poff,  # (K,) int64 padded-index offset of each slot
-    crow,  # (Np,) int32 row of ctab for each vertex
+    crow,  # (Np,) int32 row of ctab for each vertex; None where ctab has one row (pruned)
     ctab,  # (R, K) float64 edge costs
     xdst,  # (Np,) int32 extra-edge target (padded index), read where bit K is set
     xcost,  # (Np,) float64 extra-edge cost
@@ -286,7 +288,7 @@ def power_voronoi_sweep(
                 sy *= 1.0 / _TWO64
                 e += 64.0
             m = np.int64(emask[v])
-            row = np.uint64(crow[v])
+            row = np.uint64(0) if crow is None else np.uint64(crow[v])
             zv = 0.0
             if zw is not None:
                 zv = zw[v]
@@ -429,7 +431,7 @@ def voronoi_sweep(
     # axis wraps (periodic ghosts); None on other spaces (numba prunes the lookup: v + poff[j])
     emask,  # (Np,) int32 bit j: edge slot j exists (bit K: the extra edge)
     poff,  # (K,) int64 padded-index offset of each slot
-    crow,  # (Np,) int32 row of ctab for each vertex
+    crow,  # (Np,) int32 row of ctab for each vertex; None where ctab has one row (pruned)
     ctab,  # (R, K) float64 edge costs
     xdst,  # (Np,) int32 extra-edge target (padded index), read where bit K is set
     xcost,  # (Np,) float64 extra-edge cost
@@ -543,7 +545,7 @@ def voronoi_sweep(
                     sy *= 1.0 / _TWO64
                     e += 64.0
             m = np.int64(emask[v])
-            row = np.uint64(crow[v])
+            row = np.uint64(0) if crow is None else np.uint64(crow[v])
             zv = 0.0
             if zw is not None:
                 zv = zw[v]

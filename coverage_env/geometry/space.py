@@ -796,9 +796,15 @@ class GridSpace:
         # deduplicated cost rows (missing edges are masked off, so store them as 0)
         table = np.where(exists, self.costs[:, :K], 0.0)
         ctab, inverse = _unique_rows(table)
-        crow = np.zeros(n_pad, dtype=np.int32)
-        crow[pidx] = inverse.reshape(-1).astype(np.int32)
-        self._ctab, self._crow = np.ascontiguousarray(ctab), crow
+        merged = ctab.max(axis=0, initial=0.0)
+        if np.all((ctab == 0.0) | (ctab == merged)):
+            # one cost per slot (the plane: rows differ only in masked-off edges): one row,
+            # and no row index per vertex for the sweeps to load (``crow`` None, pruned)
+            self._ctab, self._crow = np.ascontiguousarray(merged[None]), None
+        else:
+            crow = np.zeros(n_pad, dtype=np.int32)
+            crow[pidx] = inverse.reshape(-1).astype(np.int32)
+            self._ctab, self._crow = np.ascontiguousarray(ctab), crow
         self._n_pad = n_pad
 
 
