@@ -116,7 +116,7 @@ def _write_unit(site_metric, k, zx, zy, i, direction, coherence):
 def power_voronoi_sweep(
     remap,  # (Np,) int32 padded index -> padded index of the vertex there, -1 = none, where an
     # axis wraps (periodic ghosts); None on other spaces (numba prunes the lookup: v + poff[j])
-    emask,  # (Np,) int32 bit j: edge slot j exists (bit K: the extra edge)
+    emask,  # (Np,) int8/16/32 bit j: edge slot j exists (bit K: the extra edge)
     poff,  # (K,) int64 padded-index offset of each slot
     crow,  # (Np,) int32 row of ctab for each vertex; None where ctab has one row (pruned)
     ctab,  # (R, K) float64 edge costs
@@ -429,7 +429,7 @@ def power_voronoi_sweep(
 def voronoi_sweep(
     remap,  # (Np,) int32 padded index -> padded index of the vertex there, -1 = none, where an
     # axis wraps (periodic ghosts); None on other spaces (numba prunes the lookup: v + poff[j])
-    emask,  # (Np,) int32 bit j: edge slot j exists (bit K: the extra edge)
+    emask,  # (Np,) int8/16/32 bit j: edge slot j exists (bit K: the extra edge)
     poff,  # (K,) int64 padded-index offset of each slot
     crow,  # (Np,) int32 row of ctab for each vertex; None where ctab has one row (pruned)
     ctab,  # (R, K) float64 edge costs

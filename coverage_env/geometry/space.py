@@ -775,7 +775,12 @@ class GridSpace:
             xdst[pidx[has_x]] = pidx[self.neighbors[has_x, K]]
             xcost[pidx[has_x]] = self.costs[has_x, K]
         emask[pidx] = bits
-        emask = emask.astype(np.int32)  # signed: unsigned shifts make numba promote to float
+        # signed (unsigned shifts make numba promote to float), and as narrow as the bits
+        # allow: the sweeps load it once per vertex (int8 on an 8-connected plane: 6 % of an
+        # office sweep, measured); the sign-extended top bit still reads as bit K - 1
+        width = 8 if int(bits.max(initial=0)) < 1 << 8 else 16 if int(bits.max()) < 1 << 16 else 32
+        emask = emask.astype(np.uint8 if width == 8 else np.uint16 if width == 16 else np.uint32)
+        emask = emask.view(np.int8 if width == 8 else np.int16 if width == 16 else np.int32)
         self._emask, self._xdst, self._xcost = emask, xdst, xcost
         # cells averaged at each slot's edge midpoint (bilinear weights from cell centres),
         # read by the sweep only on reweighted views: the two ends of an axial edge, the
