@@ -287,3 +287,17 @@ def test_rollout_writes_video_picture_and_summary(tmp_path):
     assert len(rec["H"]) == 7 and rec["final_H"] == rec["H"][-1]
     with pytest.raises(SystemExit):
         main(["--scenario", "l_shape_coverage", "--out", str(tmp_path / "l_shape_coverage_seed0.json")])
+
+
+def test_env_benchmark_runs_and_reports_every_part():
+    """``bench env``'s measurement runs on the real code path and reports each part, the
+    sweep as a share of the tessellation (a smoke test: numbers are printed, not asserted)."""
+    from coverage_env.bench.env import measure
+
+    r = measure("office_exploration", steps=6, warmup=2)
+    p = r["parts"]
+    assert r["steps"] == 6 and r["robots"] == 4 and r["grid"] == (284, 333)
+    assert set(p) == {"physics", "lidar", "belief", "tessellation", "  the sweep", "observations", "policy",
+                      "other env"}
+    assert all(v > 0.0 for v in p.values()), p  # every wrapped part ran; the remainder is not negative
+    assert p["  the sweep"] < p["tessellation"]

@@ -7,7 +7,8 @@ breakdown is the real code path: physics (``MultiRobotSim.step``), lidar
 (``MultiRobotSim.lidar``), belief (``OccupancyBelief.update``), tessellation (the team
 geometry: re-weighting, sweep, cell sums), observations, and the policy's own work (the
 tessellation it shares with the env is found in the cache, so it is not counted twice).
-Then how the rate grows with the map (office, Willow and Levine from ``../shared/maps``
+The headline case runs three times and prints the median run's breakdown with the range of
+the rates (one run with ``--quick``).  Then how the rate grows with the map (office, Willow and Levine from ``../shared/maps``
 when present) and with the team (2 to 32 robots).  No rendering.  It prints; it asserts
 nothing.
 """
@@ -109,8 +110,14 @@ def main(argv: list[str] | None = None) -> None:
     steps = 60 if args.quick else args.steps
     order = ("physics", "lidar", "belief", "tessellation", "  the sweep", "observations", "policy", "other env")
     print("env: office_exploration, 4 robots, 284 x 333 grid, env.step + reference policy, no rendering")
-    r = measure("office_exploration", steps=steps)
-    print(f"  {r['ms_per_step']:.2f} ms/step = {r['steps_per_s']:.0f} steps/s (budget >= 100; the paper's loop: 3-4 Hz)")
+    # the headline: the median of a few runs (the host's speed drifts between runs), with their range
+    runs = sorted((measure("office_exploration", steps=steps) for _ in range(1 if args.quick else 3)),
+                  key=lambda x: x["ms_per_step"])
+    r = runs[len(runs) // 2]
+    spread = (f", median of {len(runs)} runs: {runs[-1]['steps_per_s']:.0f}-{runs[0]['steps_per_s']:.0f}"
+              if len(runs) > 1 else "")
+    print(f"  {r['ms_per_step']:.2f} ms/step = {r['steps_per_s']:.0f} steps/s (budget >= 100{spread}; "
+          "the paper's loop: 3-4 Hz)")
     for k in order:
         if k in r["parts"]:
             print(f"    {k:<13} {r['parts'][k]:6.2f} ms")
