@@ -7,6 +7,8 @@ breakdown is the real code path: physics (``MultiRobotSim.step``), lidar
 (``MultiRobotSim.lidar``), belief (``OccupancyBelief.update``), tessellation (the team
 geometry: re-weighting, sweep, cell sums), observations, and the policy's own work (the
 tessellation it shares with the env is found in the cache, so it is not counted twice).
+Robots driven from outside the team (``office_exploration_heterogeneous``'s robot 0) get the
+shipped scripted stand-in (:class:`~coverage_env.policies.RoomKeeper`), timed as policy.
 The headline case runs three times and prints the median run's breakdown with the range of
 the rates (one run with ``--quick``).  Then how the rate grows with the map (office, Willow and Levine from ``../shared/maps``
 when present) and with the team (2 to 32 robots).  No rendering.  It prints; it asserts
@@ -61,15 +63,27 @@ def measure(scenario: str = "office_exploration", steps: int = 200, seed: int = 
             **overrides) -> dict:
     """Run ``steps`` steps (after ``warmup``) and return ms per step, in all and per part."""
     import coverage_env
-    from coverage_env.policies import GeodesicLloydPolicy
+    from coverage_env.policies import GeodesicLloydPolicy, RoomKeeper
 
     overrides.setdefault("max_cycles", steps + warmup + 1)
     env = coverage_env.parallel_env(scenario, **overrides)
     policy = GeodesicLloydPolicy(env)
+    # robots driven from outside the team (the heterogeneous scenario's robot 0): the shipped
+    # scripted stand-in, timed with the policy
+    keepers = [RoomKeeper(env, robot=k) for k in env.scenario.external]
     obs, _ = env.reset(seed=seed)
     policy.reset()
+    for kp in keepers:
+        kp.reset(obs)
+
+    def act(o):
+        a = policy(o)
+        for kp in keepers:
+            a.update(kp(o))
+        return a
+
     for _ in range(warmup):
-        obs, *_ = env.step(policy(obs))
+        obs, *_ = env.step(act(obs))
     tm = _Timers()
     tm.wrap(env.sim, "step", "physics")
     tm.wrap(env.sim, "lidar", "lidar")
@@ -86,7 +100,7 @@ def measure(scenario: str = "office_exploration", steps: int = 200, seed: int = 
     t0 = time.perf_counter()
     while env.agents and n < steps:
         t1 = time.perf_counter()
-        actions = policy(obs)
+        actions = act(obs)
         t_policy += time.perf_counter() - t1
         obs, *_ = env.step(actions)
         n += 1
@@ -121,6 +135,9 @@ def main(argv: list[str] | None = None) -> None:
     for k in order:
         if k in r["parts"]:
             print(f"    {k:<13} {r['parts'][k]:6.2f} ms")
+    h = measure("office_exploration_heterogeneous", steps=steps)
+    print(f"  office_exploration_heterogeneous (power cells, robot 0 scripted): {h['ms_per_step']:.2f} ms/step "
+          f"= {h['steps_per_s']:.0f} steps/s, tessellation {h['parts']['tessellation']:.2f} ms")
     print("\nscaling with the map (4 robots):")
     print(f"  {'map':<34} {'grid':>11} {'ms/step':>8} {'steps/s':>8} {'tessellation':>12}")
     cases = [("office (0.05 m)", "office", {}), ("office (0.1 m)", "office", {"cell_size": 0.1})]
