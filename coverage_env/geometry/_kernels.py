@@ -300,6 +300,11 @@ def power_voronoi_sweep(
                     if remap is not None:
                         w = np.int64(remap[w])
                     w = np.uint64(w)
+                    if vs[w, _OW] == kf:
+                        # owned by this robot: its owner label popped at a distance below
+                        # this bucket's end, so below d + W <= nd -- the owner test further
+                        # down would drop it; skipping the cost first is 7 % of a sweep
+                        continue
                     if zw is not None:
                         # base * sqrt(zeta at the edge midpoint), written out here (a
                         # helper taking arrays costs numba reference counting per edge):
