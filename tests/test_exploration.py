@@ -509,7 +509,7 @@ def test_mark_scan_uses_the_same_model():
         s1, h1 = mark_scan(scan, grid, robots=[k])
         b = OccupancyBelief(grid)
         b.update(origins=scan.origins[k:k + 1], angles=scan.angles[k:k + 1],
-                 ranges=scan.ranges[k:k + 1], hit=scan.hit[k:k + 1])
+                 ranges=scan.ranges[k:k + 1], hit=scan.hit[k:k + 1], hit_points=scan.inside[k:k + 1])
         np.testing.assert_array_equal(b.log_odds > 0, h1)
         np.testing.assert_array_equal(b.log_odds < 0, s1 & ~h1)
     assert seen.any() and hit.any()
@@ -517,6 +517,55 @@ def test_mark_scan_uses_the_same_model():
     s0, _ = mark_scan(scan, grid, robots=[0])
     s1, _ = mark_scan(scan, grid, robots=[1])
     np.testing.assert_array_equal(seen, s0 | s1)
+
+
+def test_hit_points_put_a_grazing_ray_s_hit_in_the_wall_it_hit():
+    """A ray that ends on a wall's face next to its corner, heading away from the wall's
+    extent: a point a margin beyond the end along the ray lies in the free cell past the
+    corner; the hit point clamped into the wall (``hit_points``) takes the wall's cell."""
+    # wall cell (6, 6) = [6, 7] x [6, 7]; the ray from (3, 8) ends on its face x = 6 at
+    # y = 6.001 and goes on down-right, towards the free cell (6, 5)
+    end = np.array([6.0, 6.001])
+    o = np.array([3.0, 8.0])
+    ang = math.atan2(*(end - o)[::-1])
+    rng = float(np.hypot(*(end - o)))
+    ray = dict(origins=[o], angles=[[ang]], ranges=[[rng]], hit=[[True]])
+    along = OccupancyBelief((10, 10))
+    along.update(**ray)
+    assert along.log_odds[6, 5] == L_HIT and along.log_odds[6, 6] == 0.0  # why hit_points exist
+    b = OccupancyBelief((10, 10))
+    b.update(**ray, hit_points=[[[6.0 + 1e-6, 6.001]]])
+    assert b.log_odds[6, 6] == L_HIT                    # the wall's cell
+    assert b.log_odds[6, 5] == 0.0                      # the free cell past the corner: untouched
+    np.testing.assert_array_equal(b.log_odds[:5, :] < 0, along.log_odds[:5, :] < 0)  # same free walk
+    # NaN: no point known, the rule along the ray; a scan's ``inside`` is used when present
+    c = OccupancyBelief((10, 10))
+    c.update(**ray, hit_points=[[[np.nan, np.nan]]])
+    np.testing.assert_array_equal(c.log_odds, along.log_odds)
+
+    class Scan:
+        origins, angles, ranges, hit = ray["origins"], ray["angles"], ray["ranges"], ray["hit"]
+        inside = [np.array([[6.0 + 1e-6, 6.001]])]
+
+    d = OccupancyBelief((10, 10))
+    d.update(Scan())
+    np.testing.assert_array_equal(d.log_odds, b.log_odds)
+
+
+@pytest.mark.parametrize("points, match", [
+    ([[[1.0, 1.0]]], r"hit_points\[0\] must have shape \(2, 2\)"),
+    ([[[np.inf, 1.0]] * 2], "finite"),
+    ([[[np.nan, 1.0]] * 2], "NaN together"),
+    ([[["a", "b"]] * 2], "numeric"),
+    ([[[1.0, 1.0]] * 2, [[1.0, 1.0]] * 2], "robots"),
+])
+def test_bad_hit_points_raise_and_change_nothing(points, match):
+    b = OccupancyBelief((8, 3))
+    b.update(**GOOD)
+    before = b.log_odds.copy()
+    with pytest.raises(ValueError, match=match):
+        b.update(**GOOD, hit_points=points)
+    np.testing.assert_array_equal(b.log_odds, before)
 
 
 def test_docstring_examples():

@@ -214,24 +214,42 @@ def test_teammate_stop_waits_a_bounded_time():
     assert np.all(stop.waited == 0)
 
 
-def test_configuration_space_dilation_kept_up_cell_by_cell_equals_the_distance_transform():
-    """Walls added step by step (stamped) and one removed (redone in full): the dilated map
-    equals a fresh distance transform's every time."""
-    from scipy import ndimage
+def _square_dilation(wall: np.ndarray, h: float, radius: float) -> np.ndarray:
+    """Brute force: cells whose centre is nearer than ``radius`` to some wall cell's square."""
+    nx, ny = wall.shape
+    ci, cj = np.meshgrid((np.arange(nx) + 0.5) * h, (np.arange(ny) + 0.5) * h, indexing="ij")
+    out = np.zeros(wall.shape, bool)
+    for i, j in zip(*np.nonzero(wall)):
+        dx = np.maximum(np.abs(ci - (i + 0.5) * h) - 0.5 * h, 0.0)
+        dy = np.maximum(np.abs(cj - (j + 0.5) * h) - 0.5 * h, 0.0)
+        out |= np.hypot(dx, dy) < radius - 1e-12
+    return out
 
+
+def test_configuration_space_dilation_kept_up_cell_by_cell_equals_brute_force():
+    """Walls added step by step (stamped) and one removed (redone in full): the blocked map
+    is, every time, the cells whose centre lies within the radius of a wall cell's square
+    (brute force over the wall cells; the centre-to-centre rule leaves a 0.2 m grid's
+    diagonal neighbours of a wall open with their centres 0.14 m from its corner)."""
     from coverage_env.policies.navigation import ConfigurationSpace
 
     rng = np.random.default_rng(0)
-    cs = ConfigurationSpace((60, 50), 0.05, body_radius=0.17)
-    occ = np.zeros((60, 50))
-    for step in range(12):
-        if step == 8:
-            occ[:30] = 0.0  # the left half's walls go (the belief changed its mind)
-        else:
-            occ[rng.integers(0, 60, 15), rng.integers(0, 50, 15)] = 1.0
-        view = cs.space(occ, [], threshold=0.5, key=step)
-        want = ndimage.distance_transform_edt(~(occ > 0.5)) * cs.h < cs.radius
-        np.testing.assert_array_equal(view.blocked.reshape(cs.shape), want, err_msg=f"step {step}")
+    for h in (0.05, 0.2):
+        cs = ConfigurationSpace((60, 50), h, body_radius=0.17)
+        occ = np.zeros((60, 50))
+        for step in range(12):
+            if step == 8:
+                occ[:30] = 0.0  # the left half's walls go (the belief changed its mind)
+            else:
+                occ[rng.integers(0, 60, 15), rng.integers(0, 50, 15)] = 1.0
+            view = cs.space(occ, [], threshold=0.5, key=(h, step))
+            want = _square_dilation(occ > 0.5, cs.h, cs.radius)
+            np.testing.assert_array_equal(view.blocked.reshape(cs.shape), want, err_msg=f"h {h} step {step}")
+    # on the 0.2 m grid a lone wall cell blocks its diagonal neighbours too (0.14 m < 0.22 m)
+    occ = np.zeros((9, 9)); occ[4, 4] = 1.0
+    cs = ConfigurationSpace((9, 9), 0.2, body_radius=0.17)
+    blocked = cs.space(occ, [], threshold=0.5, key=0).blocked.reshape(9, 9)
+    assert blocked[3:6, 3:6].all() and not blocked[2, 2] and not blocked[4, 2]
 
 
 def test_goal_directed_fields_match_full_sweeps_where_the_policy_reads_them():

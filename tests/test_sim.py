@@ -313,6 +313,38 @@ def test_lidar_excludes_own_robot_and_sees_others(lshape) -> None:
     assert ends[i] == pytest.approx((7.83, 6.0), abs=0.01)
 
 
+def test_lidar_inside_points_lie_in_the_wall_each_ray_hit(office) -> None:
+    """``LidarScan.inside``: for every ray that hit a wall, a point within a micrometre of the
+    hit point's projection into the wall box, inside that box and in an occupied map cell
+    (never a free one, where the point a margin beyond the hit along the ray can be);
+    NaN for rays that hit nothing or another robot's chassis (not a box)."""
+    sim = MultiRobotSim(office, n_robots=4, seed=3, robots=RobotConfig(lidar_range=4.0, lidar_rays=360))
+    m, d = sim.model, sim.data
+    n_along_free = 0
+    for step in range(3):
+        sim.step([[0.4, 0.3], [0.4, -0.3], [0.2, 0.5], [0.3, 0.0]] if step else [[0, 0]] * 4)
+        scan = sim.lidar()
+        for k in range(4):
+            ins, hit, gid = scan.inside[k], scan.hit[k], scan.geom[k]
+            assert ins.shape == (len(hit), 2)
+            box = hit & (gid >= 0)
+            box[box] = m.geom_type[gid[box]] == mujoco.mjtGeom.mjGEOM_BOX
+            assert np.isnan(ins[~box]).all() and np.isfinite(ins[box]).all()
+            g = gid[box]
+            rot = d.geom_xmat[g].reshape(-1, 3, 3)[:, :2, :2]
+            loc = np.einsum("nji,nj->ni", rot, ins[box] - d.geom_xpos[g, :2])
+            assert (np.abs(loc) <= m.geom_size[g, :2]).all()            # inside the box it hit
+            ends = scan.endpoints(k)[box]
+            assert np.abs(ins[box] - ends).max() < 0.01                 # at the hit point
+            cells = office.world_to_cell(*ins[box].T).reshape(-1, 2)
+            assert not office.free[cells[:, 0], cells[:, 1]].any()      # a wall cell
+            a = scan.angles[k][box]
+            along = office.world_to_cell(*(ends + 0.25 * office.resolution
+                                           * np.stack([np.cos(a), np.sin(a)], -1)).T).reshape(-1, 2)
+            n_along_free += int(office.free[along[:, 0], along[:, 1]].sum())
+    assert n_along_free > 0   # the rule it replaces: a margin along the ray, sometimes free
+
+
 def test_lidar_heterogeneous_and_rotation(lshape) -> None:
     cfgs = [RobotConfig(lidar_range=1.0, lidar_rays=8),
             RobotConfig(lidar_range=3.0, lidar_rays=50, lidar_fov=math.pi)]

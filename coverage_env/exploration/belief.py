@@ -118,9 +118,10 @@ def _entropy_memo(v, lo, scale, mkey, mval):  # pragma: no cover - jit
 @numba.njit(cache=True, nogil=True)
 def _apply_scans(L, ent, frozen, stamp, cstamp, sid0, call_id, changed,
                  ox, oy, ang, rng, ishit, start, nx, ny, inv_res, cyaw, syaw, yaw,
-                 margin, l_hit, l_miss, lo, hi, tau_prime, buf, mkey, mval):  # pragma: no cover - jit
+                 margin, l_hit, l_miss, lo, hi, tau_prime, buf, mkey, mval, hgx, hgy):  # pragma: no cover - jit
     """Apply each robot's rays in order; return the number of distinct cells changed (their
-    flat indices are written to ``changed``)."""
+    flat indices are written to ``changed``).  ``hgx, hgy``: per ray, a point inside what it
+    hit in grid units (NaN: ``margin`` beyond the end along the ray), or empty arrays."""
     nchanged = 0
     scale = (mkey.shape[0] - 1) / (hi - lo)
     most = 0
@@ -142,7 +143,12 @@ def _apply_scans(L, ent, frozen, stamp, cstamp, sid0, call_id, changed,
             cs[j - a, 1] = math.sin(th)
             if not ishit[j]:
                 continue
-            f = hit_cell(px, py, cs[j - a, 0], cs[j - a, 1], rng[j] * inv_res, margin, nx, ny)
+            if hgx.shape[0] > 0 and hgx[j] == hgx[j]:  # a point inside the obstacle it hit
+                gx = hgx[j]
+                gy = hgy[j]
+                f = int(math.floor(gx)) * ny + int(math.floor(gy)) if 0.0 <= gx < nx and 0.0 <= gy < ny else -1
+            else:
+                f = hit_cell(px, py, cs[j - a, 0], cs[j - a, 1], rng[j] * inv_res, margin, nx, ny)
             if f < 0 or stamp[f] >= sid:     # this scan's already, or frozen (_FROZEN)
                 continue
             stamp[f] = sid
@@ -462,12 +468,15 @@ class OccupancyBelief:
 
     # ------------------------------------------------------------------ update
     def update(self, scan: Any = None, *, origins: Any = None, angles: Any = None,
-               ranges: Any = None, hit: Any = None, miss_only: Any = None) -> int:
+               ranges: Any = None, hit: Any = None, miss_only: Any = None,
+               hit_points: Any = None) -> int:
         """Fuse one scan per robot into the belief (robots in index order).
 
         Per ray (the inverse sensor model): the cells it crossed get a miss
         (``l_miss`` added), the cell it ended on gets a hit (``l_hit``) if it hit something
-        (not the range limit, not a ``miss_only`` ray). Within one robot's scan each cell is
+        (not the range limit, not a ``miss_only`` ray): the cell holding the ray's
+        ``hit_points`` entry where one is given (a point inside the obstacle hit), else the
+        cell ``surface_margin`` beyond the measured range along the ray. Within one robot's scan each cell is
         updated at most once and a cell both crossed and hit counts as hit; frozen cells never
         change. Everything is validated first: after a ValueError the belief is unchanged.
 
@@ -475,7 +484,8 @@ class OccupancyBelief:
         ----------
         scan : LidarScan-like, optional
             Anything with ``origins``, ``angles``, ``ranges``, ``hit`` (e.g.
-            ``coverage_env.sim.LidarScan``); or give the four arrays below instead.
+            ``coverage_env.sim.LidarScan``), and optionally ``inside`` (taken as
+            ``hit_points``); or give the arrays below instead.
         origins : array_like, shape (n_robots, 2) or (n_robots, 3)
             World position of each lidar (a third column is ignored). Origins outside the
             grid are allowed: rays are clipped to it.
@@ -485,6 +495,10 @@ class OccupancyBelief:
         miss_only : sequence of 1-D bool arrays, optional
             Rays to treat as not hitting anything (a ray that hit another robot: the cells up
             to it are free, the robot's cell is not a wall).
+        hit_points : sequence of (rays, 2) float arrays, optional
+            Per ray, a world ``(x, y)`` point inside what it hit (NaN: none known).  The
+            point a little beyond the hit along the ray leaves a wall where the ray grazes
+            the wall's end or corner, and its cell may be free.
 
         Returns
         -------
@@ -505,6 +519,8 @@ class OccupancyBelief:
                 origins, angles, ranges, hit = scan.origins, scan.angles, scan.ranges, scan.hit
             except AttributeError:
                 raise ValueError("scan must have origins, angles, ranges and hit attributes") from None
+            if hit_points is None:
+                hit_points = getattr(scan, "inside", None)
         elif any(v is None for v in (origins, angles, ranges, hit)):
             raise ValueError("update needs a scan, or all of origins, angles, ranges and hit")
         try:
@@ -556,6 +572,7 @@ class OccupancyBelief:
         ishit = self._bools("hit", hit_l, n)
         if mo_l is not None:
             ishit = ishit & ~self._bools("miss_only", mo_l, n)
+        hpts = self._hit_points(hit_points, n, counts)
         start = np.zeros(n + 1, np.int64)
         np.cumsum(counts, out=start[1:])
         # --------------------------------------------------------- validated: now write
@@ -572,10 +589,48 @@ class OccupancyBelief:
             np.ascontiguousarray(org[:, 0] - x0), np.ascontiguousarray(org[:, 1] - y0),
             ang, rng, ishit, start, nx, ny, 1.0 / self.resolution, math.cos(yaw),
             math.sin(yaw), yaw, self.surface_margin, self.l_hit, self.l_miss,
-            self.clamp[0], self.clamp[1], self.tau_prime, self._buf, self._mkey, self._mval)
+            self.clamp[0], self.clamp[1], self.tau_prime, self._buf, self._mkey, self._mval,
+            *self._grid_units(hpts))
         self.n_updates += n
         self._sid += n
         return int(self._n_changed)
+
+    @staticmethod
+    def _hit_points(points: Any, n: int, counts: np.ndarray) -> np.ndarray | None:
+        """``hit_points`` checked and concatenated, shape (rays, 2), or None."""
+        if points is None:
+            return None
+        if isinstance(points, np.ndarray) and points.ndim == 3:
+            rows = list(points)
+            if len(rows) != n:
+                raise ValueError(f"hit_points has {len(rows)} entries for {n} robots (origins)")
+        else:
+            rows = _per_robot("hit_points", points, n)
+        out = []
+        for k, r in enumerate(rows):
+            try:
+                a = np.asarray(r, dtype=np.float64)
+            except (TypeError, ValueError):
+                raise ValueError(f"hit_points[{k}] must be numeric") from None
+            if a.shape != (counts[k], 2):
+                raise ValueError(f"hit_points[{k}] must have shape ({counts[k]}, 2), got {a.shape}")
+            if np.isinf(a).any():
+                raise ValueError(f"hit_points[{k}] must be finite or NaN (inf found)")
+            if (np.isnan(a[:, 0]) != np.isnan(a[:, 1])).any():
+                raise ValueError(f"hit_points[{k}]: x and y must be NaN together")
+            out.append(a)
+        return np.concatenate(out) if out else np.zeros((0, 2))
+
+    def _grid_units(self, pts: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """World points in the grid's cell units (the kernel's frame), as two arrays; empty
+        arrays for none."""
+        if pts is None:
+            return np.zeros(0), np.zeros(0)
+        x0, y0, yaw = self.origin
+        c, s = math.cos(yaw), math.sin(yaw)
+        dx, dy = pts[:, 0] - x0, pts[:, 1] - y0
+        inv = 1.0 / self.resolution
+        return (np.ascontiguousarray((c * dx + s * dy) * inv), np.ascontiguousarray((-s * dx + c * dy) * inv))
 
     @staticmethod
     def _bools(name: str, rows: list[np.ndarray], n: int) -> np.ndarray:

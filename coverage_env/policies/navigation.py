@@ -1,8 +1,9 @@
 """Navigation on the team's map, shared by the reference policy and the baselines.
 
-* :class:`ConfigurationSpace` -- the cells a robot's centre may occupy: cells the team
-  believes to be walls, dilated by the robot's radius plus a margin (the discs round the
-  robots left open: they stand there), as a unit-weight view of one full-grid
+* :class:`ConfigurationSpace` -- the cells a robot's centre may occupy: cells whose centre
+  lies farther than the robot's radius plus a margin from every cell the team believes to be
+  a wall (distance to the wall cell's square; the discs round the robots left open: they
+  stand there), as a unit-weight view of one full-grid
   :class:`~coverage_env.geometry.GridSpace` (paths in metres; a distance field is one
   compiled sweep, 1-3 ms on the office map, less when it stops early: see
   :meth:`ConfigurationSpace.distance_from`).  Cached per step; the dilation is updated
@@ -63,9 +64,14 @@ class ConfigurationSpace:
         di, dj = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="ij")
         keep = di ** 2 + dj ** 2 <= r * r
         self._robot_disc = (di[keep], dj[keep])
-        # the dilation's stamp: the cells whose centre the distance transform puts nearer
-        # than the radius (the same float expression, so both ways agree bit for bit)
-        keep = np.sqrt((di ** 2 + dj ** 2).astype(np.float64)) * self.h < self.radius
+        # the dilation's stamp: the cells whose centre lies nearer than the radius to the
+        # square of a wall cell at the stamp's origin (not to its centre: on a 0.2 m grid a
+        # wall's diagonal neighbour has its centre 0.28 m from the wall's centre but 0.14 m
+        # from its corner, inside a 0.17 m body)
+        ax = np.maximum(np.abs(di) - 0.5, 0.0)
+        ay = np.maximum(np.abs(dj) - 0.5, 0.0)
+        keep = np.sqrt(ax * ax + ay * ay) * self.h < self.radius
+        self._footprint = keep
         self._stamp = (di[keep], dj[keep])
         r = max(1, int(round(float(lookahead) / self.h)))
         di, dj = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="ij")
@@ -107,7 +113,7 @@ class ConfigurationSpace:
 
     def _dilate(self, wall: np.ndarray) -> None:
         """Bring ``self._dilated`` (walls grown by the radius) up to date with ``wall``:
-        stamp the disc round each new wall cell, or one distance transform when a wall cell
+        stamp the footprint round each new wall cell, or one binary dilation when a wall cell
         has gone (or on the first call)."""
         old = self._walls
         if old is not None and not np.any(old & ~wall):
@@ -120,7 +126,7 @@ class ConfigurationSpace:
                 self._dilated[i[ok], j[ok]] = True
                 self._walls = wall
             return
-        self._dilated = ndimage.distance_transform_edt(~wall) * self.h < self.radius
+        self._dilated = ndimage.binary_dilation(wall, structure=self._footprint)
         self._walls = wall
 
     def distance_from(self, view, point, *, toward=None, slack: float = 0.0):

@@ -36,8 +36,9 @@ __all__ = ["mark_scan"]
 
 
 @numba.njit(cache=True)
-def _walk(seen, hit, ox, oy, ang, rng, ishit, inv_res, margin, buf):  # pragma: no cover - jit
-    # ox, oy in grid units; ranges in metres; margin in cells
+def _walk(seen, hit, ox, oy, ang, rng, ishit, inv_res, margin, buf, hgx, hgy):  # pragma: no cover - jit
+    # ox, oy in grid units; ranges in metres; margin in cells; hgx, hgy: points inside what
+    # each ray hit in grid units (NaN: margin beyond the end along the ray), or empty
     nx, ny = seen.shape
     for k in range(ang.shape[0]):
         c, s = math.cos(ang[k]), math.sin(ang[k])
@@ -47,7 +48,12 @@ def _walk(seen, hit, ox, oy, ang, rng, ishit, inv_res, margin, buf):  # pragma: 
         for i in range(n):
             seen[buf[i] // ny, buf[i] % ny] = True
         if ishit[k]:
-            f = hit_cell(ox, oy, c, s, r, margin, nx, ny)
+            if hgx.shape[0] > 0 and hgx[k] == hgx[k]:
+                gx = hgx[k]
+                gy = hgy[k]
+                f = int(math.floor(gx)) * ny + int(math.floor(gy)) if 0.0 <= gx < nx and 0.0 <= gy < ny else -1
+            else:
+                f = hit_cell(ox, oy, c, s, r, margin, nx, ny)
             if f >= 0:
                 hit[f // ny, f % ny] = True
 
@@ -72,8 +78,9 @@ def mark_scan(scan, grid: OccupancyMap, seen: np.ndarray | None = None,
     -------
     seen, hit : numpy.ndarray of bool
         ``seen`` includes the cells under the robots and every cell a ray passed through up
-        to its end (the range limit, or just before the surface it hit); ``hit`` the cells
-        just beyond each hit point.
+        to its end (the range limit, or just before the surface it hit); ``hit`` the cell
+        holding each hit ray's point inside the wall (``scan.inside``) where the scan has
+        one, else the cell just beyond the hit point along the ray.
 
     Examples
     --------
@@ -103,8 +110,14 @@ def mark_scan(scan, grid: OccupancyMap, seen: np.ndarray | None = None,
         if len(scan.ranges[k]) == 0:
             continue
         ox, oy = grid.world_to_local(scan.origins[k][:2])
+        inside = getattr(scan, "inside", None)
+        if inside is None:
+            hgx = hgy = np.zeros(0)
+        else:  # the hit cell holds the point inside the wall the ray hit (LidarScan.inside)
+            loc = grid.world_to_local(np.asarray(inside[k], np.float64)) / res
+            hgx, hgy = np.ascontiguousarray(loc[:, 0]), np.ascontiguousarray(loc[:, 1])
         _walk(seen, hit, float(ox) / res, float(oy) / res,
               np.asarray(scan.angles[k], np.float64) - yaw,
               np.asarray(scan.ranges[k], np.float64), np.asarray(scan.hit[k], np.bool_),
-              1.0 / res, 0.25, buf)
+              1.0 / res, 0.25, buf, hgx, hgy)
     return seen, hit

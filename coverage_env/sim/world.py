@@ -39,6 +39,7 @@ from . import _gl  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from ..maps import OccupancyMap
 from .robot import RobotConfig, robot_body_radius, wheel_speeds
@@ -105,6 +106,12 @@ class LidarScan:
     geom : list of numpy.ndarray of int
         Geom id hit per ray (-1 = none).
     max_range : numpy.ndarray, shape (n_robots,)
+    inside : list of numpy.ndarray, shape (rays, 2), optional
+        Per ray, a world ``(x, y)`` point inside the box geom it hit: the hit point clamped
+        into the box shrunk by 1 um (NaN where the ray hit nothing or a geom that is not a
+        box).  An occupancy grid takes its hit cell there: a point a little beyond the hit
+        along the ray leaves the wall where a ray grazes a wall's end or corner (on the
+        0.2 m Intel grid 4 % of the hits land in a truly free cell that way).
     """
 
     origins: np.ndarray
@@ -113,6 +120,7 @@ class LidarScan:
     hit: list[np.ndarray]
     geom: list[np.ndarray]
     max_range: np.ndarray
+    inside: list[np.ndarray] | None = None
 
     def endpoints(self, robot: int) -> np.ndarray:
         """World ``(x, y)`` of each ray's end (hit point, or the range limit), shape (rays, 2)."""
@@ -204,6 +212,7 @@ class MultiRobotSim:
             geom_robot[list(h.geoms)] = h.index
         self._geom_robot = geom_robot
         self._geom_wall = self.model.geom_group == GROUP_WALLS
+        self._is_box = self.model.geom_type == mujoco.mjtGeom.mjGEOM_BOX
         self._geomgroup = np.zeros(6, np.uint8)
         self._geomgroup[[GROUP_WALLS, GROUP_ROBOT]] = 1
         self.reset(poses)
@@ -456,6 +465,7 @@ class MultiRobotSim:
         ranges = [empty] * self.n_robots
         hits = [np.zeros(0, bool)] * self.n_robots
         geoms = [np.zeros(0, np.int32)] * self.n_robots
+        inside = [np.zeros((0, 2))] * self.n_robots
         maxr = np.array([h.config.lidar_range for h in self.scene.robots])
         for k in idx:
             h = self.scene.robots[k]
@@ -472,5 +482,50 @@ class MultiRobotSim:
             ranges[k] = np.where(hit, dist, maxr[k])
             hits[k] = hit
             geoms[k] = np.where(hit, gid, -1)
+            inside[k] = self._inside(origins[k], vec, dist, gid, hit)
         return LidarScan(origins=origins, angles=angles, ranges=ranges, hit=hits, geom=geoms,
-                         max_range=maxr)
+                         max_range=maxr, inside=inside)
+
+    def _inside(self, origin: np.ndarray, vec: np.ndarray, dist: np.ndarray, gid: np.ndarray,
+                hit: np.ndarray) -> np.ndarray:
+        """:attr:`LidarScan.inside` for one robot's rays (:func:`_clamp_into_boxes`)."""
+        out = np.empty((dist.shape[0], 2))
+        _clamp_into_boxes(origin, vec, dist, gid, hit, self._is_box, self.data.geom_xpos,
+                          self.data.geom_xmat, self.model.geom_size, out)
+        return out
+        g = gid[box]
+        p = origin[None, :] + dist[box, None] * vec.reshape(-1, 3)[box]
+        c = self.data.geom_xpos[g]
+        rot = self.data.geom_xmat[g].reshape(-1, 3, 3)
+        loc = np.einsum("nji,nj->ni", rot, p - c)         # world -> box frame
+        half = np.maximum(self.model.geom_size[g] - 1e-6, 0.0)
+        loc = np.clip(loc, -half, half)
+        out[box] = (c + np.einsum("nij,nj->ni", rot, loc))[:, :2]
+        return out
+
+
+@njit(cache=True, nogil=True)
+def _clamp_into_boxes(origin, vec, dist, gid, hit, is_box, xpos, xmat, size, out):  # pragma: no cover - jit
+    """Each hit point clamped into the box geom it hit, in the box's frame, the box shrunk by
+    1 um (``out[j]`` = world x, y); NaN where a ray hit nothing or a geom that is not a box."""
+    for j in range(dist.shape[0]):
+        g = gid[j]
+        if not hit[j] or g < 0 or not is_box[g]:
+            out[j, 0] = np.nan
+            out[j, 1] = np.nan
+            continue
+        px = origin[0] + dist[j] * vec[3 * j] - xpos[g, 0]
+        py = origin[1] + dist[j] * vec[3 * j + 1] - xpos[g, 1]
+        pz = origin[2] + dist[j] * vec[3 * j + 2] - xpos[g, 2]
+        # box frame: R^T (p - c), R = xmat row-major; clamped into the shrunk box
+        q0 = px * xmat[g, 0] + py * xmat[g, 3] + pz * xmat[g, 6]
+        q1 = px * xmat[g, 1] + py * xmat[g, 4] + pz * xmat[g, 7]
+        q2 = px * xmat[g, 2] + py * xmat[g, 5] + pz * xmat[g, 8]
+        h0 = max(size[g, 0] - 1e-6, 0.0)
+        h1 = max(size[g, 1] - 1e-6, 0.0)
+        h2 = max(size[g, 2] - 1e-6, 0.0)
+        q0 = min(max(q0, -h0), h0)
+        q1 = min(max(q1, -h1), h1)
+        q2 = min(max(q2, -h2), h2)
+        out[j, 0] = xpos[g, 0] + xmat[g, 0] * q0 + xmat[g, 1] * q1 + xmat[g, 2] * q2
+        out[j, 1] = xpos[g, 1] + xmat[g, 3] * q0 + xmat[g, 4] * q1 + xmat[g, 5] * q2
