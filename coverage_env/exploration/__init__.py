@@ -17,10 +17,13 @@ origin, yaw) from an :class:`~coverage_env.maps.OccupancyMap` or a shape.
 **Inverse sensor model** (per ray, grid units, cells are unit squares, a point belongs to
 cell ``floor``): a ray that hit something at range ``r`` is free up to ``r - 1/4`` cell: every
 cell the segment from the lidar to there crosses gets a *miss*, ``L += ln(0.4/0.6) = -0.405``;
-the cell containing the point ``r + 1/4`` cell along the ray gets a *hit*,
-``L += ln(0.7/0.3) = +0.847`` (the quarter-cell nudges: a wall surface lies on a cell edge,
-and ``floor`` alone would give the free cell in front of a wall for rays travelling in -x or
--y). A ray at the range limit, or one the caller marks ``miss_only`` (the env: a ray that hit
+the cell containing the ray's ``hit_points`` entry (a point inside the obstacle it hit:
+``LidarScan.inside``, the hit point clamped into the wall box) gets a *hit*,
+``L += ln(0.7/0.3) = +0.847``; without one, the cell containing the point ``r + 1/4`` cell
+along the ray (the quarter-cell nudges: a wall surface lies on a cell edge, and ``floor``
+alone would give the free cell in front of a wall for rays travelling in -x or -y; but a ray
+grazing a wall's end or corner leaves the wall within the quarter cell, and the cell past it
+is free: 4 % of the wall hits on a 0.2 m grid of the Intel map, 0.3 % on the office's). A ray at the range limit, or one the caller marks ``miss_only`` (the env: a ray that hit
 another robot, which is not a wall), is a miss all the way to ``r`` and has no hit. Rays are
 clipped to the grid (origins outside it are allowed). The traversal is exact
 (:func:`~coverage_env.exploration.raycast.walk_segment`, Amanatides-Woo): the 4-connected

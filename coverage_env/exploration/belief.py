@@ -281,7 +281,7 @@ class OccupancyBelief:
         :attr:`believed_occupied` is ``p > occupied_threshold`` (default 0.8), in ``(0.5, 1)``.
     surface_margin : float
         Cells (grid units) a hit ray's free walk stops short of the range, and its hit point
-        is pushed beyond it (default 0.25), in ``[0, 0.5]``.
+        is pushed beyond it where no ``hit_points`` are given (default 0.25), in ``[0, 0.5]``.
 
     Attributes
     ----------

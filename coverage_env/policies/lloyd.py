@@ -448,8 +448,8 @@ class GeodesicLloydPolicy:
         return int(math.ceil(self.travel_slack * d / (self.max_linear[k] * self.dt))) + self.view_steps
 
     def _nav_space(self, occ, geo: TeamGeometry):
-        """The configuration space of this step (seen walls dilated by the robot's radius
-        plus ``margin``; the discs round the robots open)."""
+        """The configuration space of this step (cells farther than the robot's radius plus
+        ``margin`` from every seen wall cell's square; the discs round the robots open)."""
         return self.cspace.space(occ, geo.positions, self.scenario.occupied_threshold, key=self._t)
 
     def _plan(self, rob: _Robot, p, occ, geo: TeamGeometry) -> None:

@@ -7,7 +7,7 @@ planning grid ``sim.map.resample(cell_size)``) with the project's one ray walker
 marks the cells it crosses as *seen*, and the cell at the end of each ray that hit something
 as *hit*, with the same inverse-sensor geometry as
 :class:`coverage_env.exploration.OccupancyBelief` (a hit ray is free up to a quarter cell short
-of the surface; the hit cell is a quarter cell beyond it). It is compiled with numba: well
+of the surface; the hit cell holds the scan's point inside the wall, ``LidarScan.inside``). It is compiled with numba: well
 under a millisecond for 4 robots x 180 rays.
 
 Example
