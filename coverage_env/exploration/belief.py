@@ -14,7 +14,7 @@ from typing import Any
 import numba
 import numpy as np
 
-from .raycast import hit_cell, max_cells, ray_extent, walk_segment
+from .raycast import hit_cell, max_cells, point_cell, ray_extent, walk_segment
 
 __all__ = [
     "OccupancyBelief", "exploration_fields", "explored_fraction", "observed_fields", "binary_entropy",
@@ -144,9 +144,7 @@ def _apply_scans(L, ent, frozen, stamp, cstamp, sid0, call_id, changed,
             if not ishit[j]:
                 continue
             if hgx.shape[0] > 0 and hgx[j] == hgx[j]:  # a point inside the obstacle it hit
-                gx = hgx[j]
-                gy = hgy[j]
-                f = int(math.floor(gx)) * ny + int(math.floor(gy)) if 0.0 <= gx < nx and 0.0 <= gy < ny else -1
+                f = point_cell(hgx[j], hgy[j], nx, ny)
             else:
                 f = hit_cell(px, py, cs[j - a, 0], cs[j - a, 1], rng[j] * inv_res, margin, nx, ny)
             if f < 0 or stamp[f] >= sid:     # this scan's already, or frozen (_FROZEN)

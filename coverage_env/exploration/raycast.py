@@ -43,7 +43,7 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["walk_segment", "ray_cells", "ray_extent", "hit_cell", "max_cells"]
+__all__ = ["walk_segment", "ray_cells", "ray_extent", "hit_cell", "point_cell", "max_cells"]
 
 
 def max_cells(shape) -> int:
@@ -151,6 +151,15 @@ def ray_extent(rng, is_hit, margin):  # pragma: no cover - jit
     if is_hit:
         return max(rng - margin, 0.0)
     return rng
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def point_cell(gx, gy, nx, ny):  # pragma: no cover - jit
+    """Flat index of the cell holding the point ``(gx, gy)`` (grid units), or -1 off the grid
+    (a ray's point inside the obstacle it hit)."""
+    if 0.0 <= gx < nx and 0.0 <= gy < ny:
+        return int(math.floor(gx)) * ny + int(math.floor(gy))
+    return -1
 
 
 @numba.njit(cache=True, nogil=True, inline="always")

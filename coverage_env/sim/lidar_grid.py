@@ -29,7 +29,7 @@ import math
 import numba
 import numpy as np
 
-from ..exploration.raycast import hit_cell, max_cells, ray_extent, walk_segment
+from ..exploration.raycast import hit_cell, max_cells, point_cell, ray_extent, walk_segment
 from ..maps import OccupancyMap
 
 __all__ = ["mark_scan"]
@@ -49,9 +49,7 @@ def _walk(seen, hit, ox, oy, ang, rng, ishit, inv_res, margin, buf, hgx, hgy):  
             seen[buf[i] // ny, buf[i] % ny] = True
         if ishit[k]:
             if hgx.shape[0] > 0 and hgx[k] == hgx[k]:
-                gx = hgx[k]
-                gy = hgy[k]
-                f = int(math.floor(gx)) * ny + int(math.floor(gy)) if 0.0 <= gx < nx and 0.0 <= gy < ny else -1
+                f = point_cell(hgx[k], hgy[k], nx, ny)
             else:
                 f = hit_cell(ox, oy, c, s, r, margin, nx, ny)
             if f >= 0:

@@ -493,15 +493,6 @@ class MultiRobotSim:
         _clamp_into_boxes(origin, vec, dist, gid, hit, self._is_box, self.data.geom_xpos,
                           self.data.geom_xmat, self.model.geom_size, out)
         return out
-        g = gid[box]
-        p = origin[None, :] + dist[box, None] * vec.reshape(-1, 3)[box]
-        c = self.data.geom_xpos[g]
-        rot = self.data.geom_xmat[g].reshape(-1, 3, 3)
-        loc = np.einsum("nji,nj->ni", rot, p - c)         # world -> box frame
-        half = np.maximum(self.model.geom_size[g] - 1e-6, 0.0)
-        loc = np.clip(loc, -half, half)
-        out[box] = (c + np.einsum("nij,nj->ni", rot, loc))[:, :2]
-        return out
 
 
 @njit(cache=True, nogil=True)
