@@ -292,7 +292,7 @@ class CoverageParallelEnv(ParallelEnv):
         self._collisions_total += contacts
         r_col = -self.spec_.collision_penalty * float(contacts.sum()) + 0.0  # no -0.0
         at_rest = self._rest.update(geo.velocity, geo.positions, self._occ32)
-        done = (self._explored(geo) >= self.spec_.explore_done) if self.exploration else at_rest
+        done = (self._explored() >= self.spec_.explore_done) if self.exploration else at_rest
         done = done or failed
         trunc = self._t >= self.spec_.max_cycles
         infos = self._infos(geo, contacts, r_cov, np.full(self.n, r_col), at_rest=at_rest)
@@ -368,7 +368,7 @@ class CoverageParallelEnv(ParallelEnv):
         self.geometry = geo
         return geo
 
-    def _explored(self, geo: TeamGeometry) -> float:
+    def _explored(self) -> float:
         """What :func:`explored_fraction` gives for the belief and the truth, from the count
         kept at the changed cells (the same integer ratio; a test holds them equal)."""
         if self.belief is None:
@@ -377,7 +377,7 @@ class CoverageParallelEnv(ParallelEnv):
 
     def explored_fraction(self) -> float:
         """Fraction of the truly free, reachable planning cells explored so far."""
-        return self._explored(self.geometry)
+        return self._explored()
 
     # ------------------------------------------------------------------ outputs
     def _observations(self) -> dict:
@@ -416,7 +416,7 @@ class CoverageParallelEnv(ParallelEnv):
         return out
 
     def _infos(self, geo: TeamGeometry, contacts, r_cov: float, r_col: np.ndarray, at_rest: bool) -> dict:
-        explored = self._explored(geo)
+        explored = self._explored()
         speed = np.linalg.norm(geo.velocity, axis=1)
         infos = {}
         for a in self.possible_agents if not self.agents else self.agents:
@@ -453,7 +453,7 @@ class CoverageParallelEnv(ParallelEnv):
         if self._renderer is None:
             self._renderer = SceneRenderer(self.sim.model, size, size)
         img = hstack([self._renderer.topdown(self.sim.data), self.overlay()])
-        explored = self._explored(self.geometry) if self.exploration else None
+        explored = self._explored() if self.exploration else None
         return caption(img, format_caption(step=self._t, H=self.geometry.H, explored=explored))
 
     def overlay(self, size: int | None = None) -> np.ndarray:

@@ -118,10 +118,11 @@ def _entropy_memo(v, lo, scale, mkey, mval):  # pragma: no cover - jit
 @numba.njit(cache=True, nogil=True)
 def _apply_scans(L, ent, frozen, stamp, cstamp, sid0, call_id, changed,
                  ox, oy, ang, rng, ishit, start, nx, ny, inv_res, cyaw, syaw, yaw,
-                 margin, l_hit, l_miss, lo, hi, tau_prime, buf, mkey, mval, hgx, hgy):  # pragma: no cover - jit
+                 margin, l_hit, l_miss, lo, hi, tau_prime, buf, mkey, mval, hdx, hdy):  # pragma: no cover - jit
     """Apply each robot's rays in order; return the number of distinct cells changed (their
-    flat indices are written to ``changed``).  ``hgx, hgy``: per ray, a point inside what it
-    hit in grid units (NaN: ``margin`` beyond the end along the ray), or empty arrays."""
+    flat indices are written to ``changed``).  ``hdx, hdy``: per ray, a point inside what it
+    hit, world metres from the grid's origin like ``ox, oy`` (NaN: ``margin`` beyond the end
+    along the ray), or empty arrays."""
     nchanged = 0
     scale = (mkey.shape[0] - 1) / (hi - lo)
     most = 0
@@ -143,8 +144,9 @@ def _apply_scans(L, ent, frozen, stamp, cstamp, sid0, call_id, changed,
             cs[j - a, 1] = math.sin(th)
             if not ishit[j]:
                 continue
-            if hgx.shape[0] > 0 and hgx[j] == hgx[j]:  # a point inside the obstacle it hit
-                f = point_cell(hgx[j], hgy[j], nx, ny)
+            if hdx.shape[0] > 0 and hdx[j] == hdx[j]:  # a point inside the obstacle it hit
+                f = point_cell((cyaw * hdx[j] + syaw * hdy[j]) * inv_res,
+                               (-syaw * hdx[j] + cyaw * hdy[j]) * inv_res, nx, ny)
             else:
                 f = hit_cell(px, py, cs[j - a, 0], cs[j - a, 1], rng[j] * inv_res, margin, nx, ny)
             if f < 0 or stamp[f] >= sid:     # this scan's already, or frozen (_FROZEN)
@@ -235,10 +237,12 @@ def _positive(name: str, v: Any) -> float:
     return v
 
 
-def _per_robot(name: str, value: Any, n: int) -> list[np.ndarray]:
-    if isinstance(value, np.ndarray) and value.ndim == 2:
+def _per_robot(name: str, value: Any, n: int, ndim: int = 2) -> list[np.ndarray]:
+    """Rows of a per-robot argument: a sequence, one entry per robot, or an array stacking
+    them (``ndim``: 2 for one value per ray, 3 for points)."""
+    if isinstance(value, np.ndarray) and value.ndim == ndim:
         rows = list(value)
-    elif isinstance(value, np.ndarray) and value.ndim != 2:
+    elif isinstance(value, np.ndarray) and ndim == 2:
         raise ValueError(f"{name} must be a sequence of 1-D arrays, one per robot, or an "
                          f"(n_robots, n_rays) array; got shape {value.shape}")
     else:
@@ -588,7 +592,8 @@ class OccupancyBelief:
             ang, rng, ishit, start, nx, ny, 1.0 / self.resolution, math.cos(yaw),
             math.sin(yaw), yaw, self.surface_margin, self.l_hit, self.l_miss,
             self.clamp[0], self.clamp[1], self.tau_prime, self._buf, self._mkey, self._mval,
-            *self._grid_units(hpts))
+            *((np.zeros(0), np.zeros(0)) if hpts is None else
+              (np.ascontiguousarray(hpts[:, 0] - x0), np.ascontiguousarray(hpts[:, 1] - y0))))
         self.n_updates += n
         self._sid += n
         return int(self._n_changed)
@@ -598,12 +603,7 @@ class OccupancyBelief:
         """``hit_points`` checked and concatenated, shape (rays, 2), or None."""
         if points is None:
             return None
-        if isinstance(points, np.ndarray) and points.ndim == 3:
-            rows = list(points)
-            if len(rows) != n:
-                raise ValueError(f"hit_points has {len(rows)} entries for {n} robots (origins)")
-        else:
-            rows = _per_robot("hit_points", points, n)
+        rows = _per_robot("hit_points", points, n, ndim=3)
         out = []
         for k, r in enumerate(rows):
             try:
@@ -618,17 +618,6 @@ class OccupancyBelief:
                 raise ValueError(f"hit_points[{k}]: x and y must be NaN together")
             out.append(a)
         return np.concatenate(out) if out else np.zeros((0, 2))
-
-    def _grid_units(self, pts: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-        """World points in the grid's cell units (the kernel's frame), as two arrays; empty
-        arrays for none."""
-        if pts is None:
-            return np.zeros(0), np.zeros(0)
-        x0, y0, yaw = self.origin
-        c, s = math.cos(yaw), math.sin(yaw)
-        dx, dy = pts[:, 0] - x0, pts[:, 1] - y0
-        inv = 1.0 / self.resolution
-        return (np.ascontiguousarray((c * dx + s * dy) * inv), np.ascontiguousarray((-s * dx + c * dy) * inv))
 
     @staticmethod
     def _bools(name: str, rows: list[np.ndarray], n: int) -> np.ndarray:

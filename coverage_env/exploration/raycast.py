@@ -167,11 +167,7 @@ def hit_cell(ox, oy, c, s, rng, margin, nx, ny):  # pragma: no cover - jit
     """Flat index of the cell ``margin`` beyond the end of a ray that hit something, or -1
     where that point is off the grid."""
     d = rng + margin
-    hx = ox + c * d
-    hy = oy + s * d
-    if 0.0 <= hx < nx and 0.0 <= hy < ny:
-        return int(math.floor(hx)) * ny + int(math.floor(hy))
-    return -1
+    return point_cell(ox + c * d, oy + s * d, nx, ny)
 
 
 def ray_cells(start, end, shape) -> np.ndarray:

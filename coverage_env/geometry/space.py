@@ -778,9 +778,9 @@ class GridSpace:
         # signed (unsigned shifts make numba promote to float), and as narrow as the bits
         # allow: the sweeps load it once per vertex (int8 on an 8-connected plane: 6 % of an
         # office sweep, measured); the sign-extended top bit still reads as bit K - 1
-        width = 8 if int(bits.max(initial=0)) < 1 << 8 else 16 if int(bits.max()) < 1 << 16 else 32
-        emask = emask.astype(np.uint8 if width == 8 else np.uint16 if width == 16 else np.uint32)
-        emask = emask.view(np.int8 if width == 8 else np.int16 if width == 16 else np.int32)
+        top = int(bits.max(initial=0))
+        width = 8 if top < 1 << 8 else 16 if top < 1 << 16 else 32
+        emask = emask.astype(f"uint{width}").view(f"int{width}")
         self._emask, self._xdst, self._xcost = emask, xdst, xcost
         # cells averaged at each slot's edge midpoint (bilinear weights from cell centres),
         # read by the sweep only on reweighted views: the two ends of an axial edge, the

@@ -129,10 +129,6 @@ class WallGuard:
         self.cone = float(cone)
         self._reach = max(self.slide_radius, self.look_ahead)
 
-    def _walls_near(self, occ: np.ndarray, p: np.ndarray) -> np.ndarray:
-        """Chart offsets (m) from ``p`` to the centres of nearby occupied cells, (M, 2)."""
-        return walls_near(occ, p, self.h, self._reach, self.threshold)
-
     def apply(self, v_chart: np.ndarray, p_chart: np.ndarray, occ: np.ndarray,
               others: np.ndarray | None = None) -> np.ndarray:
         """The guarded chart velocity.  ``others``: chart positions of the other robots,
@@ -147,7 +143,7 @@ class WallGuard:
                 into = float(v @ n)
                 if into > 0:
                     v -= into * n
-        off = self._walls_near(occ, p_chart)
+        off = walls_near(occ, p_chart, self.h, self._reach, self.threshold)
         if off.shape[0] == 0:
             return v
         dist = wall_distances(off, self.h)   # to the cell's near side, roughly

@@ -104,14 +104,14 @@ def mark_scan(scan, grid: OccupancyMap, seen: np.ndarray | None = None,
     res = float(grid.resolution)
     buf = np.empty(max_cells(grid.shape), np.int64)
     idx = range(len(scan.ranges)) if robots is None else robots
+    inside = getattr(scan, "inside", None)  # the hit cell holds the point inside the wall a ray hit
     for k in idx:
         if len(scan.ranges[k]) == 0:
             continue
         ox, oy = grid.world_to_local(scan.origins[k][:2])
-        inside = getattr(scan, "inside", None)
         if inside is None:
             hgx = hgy = np.zeros(0)
-        else:  # the hit cell holds the point inside the wall the ray hit (LidarScan.inside)
+        else:
             loc = grid.world_to_local(np.asarray(inside[k], np.float64)) / res
             hgx, hgy = np.ascontiguousarray(loc[:, 0]), np.ascontiguousarray(loc[:, 1])
         _walk(seen, hit, float(ox) / res, float(oy) / res,
