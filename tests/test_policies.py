@@ -62,21 +62,25 @@ def test_l_shape_coverage_reaches_rest_near_the_point_robot_lloyd_optimum():
     assert last["H"] < 0.75 * first["H"]               # measured 598.9 / 884.5 = 0.68 (seed 0)
 
 
-def test_office_coverage_comes_to_rest():
-    """office_coverage ends at rest, not at truncation (measured, seed 0: at rest at step 199
-    with H 4883.6; the 400-step run ends at 4881.5).  Under the plain rule, every |u_k| below
-    rest_tol, it never did: robot 3 stays pressed towards a wall with |u| = 0.47, which the
-    criterion discounts (its rest_speed is small while its speed_ref is not)."""
+@pytest.mark.parametrize("seed", [0, 2])
+def test_office_coverage_comes_to_rest(seed):
+    """office_coverage ends at rest, not at truncation (measured: seed 0 at rest at step 200
+    with H 4874.49, seed 2 at 236 with H 4406.44).  Under the plain rule, every |u_k| below
+    rest_tol, it never would: seed 0's robot 3 stays pressed towards a wall with |u| = 0.22,
+    which the criterion discounts (its rest_speed is 0.002 while its speed_ref is not small).
+    Seed 2 ran to truncation while the wall fallback could pick a target in the disc the
+    configuration space leaves open round the robot: robot 0 headed for a cell 7.5 cm from a
+    wall, which the guard never let it reach (targets are now clear cells)."""
     env = coverage_env.parallel_env("office_coverage")
     policy = GeodesicLloydPolicy(env)
-    obs, infos = env.reset(seed=0)
+    obs, infos = env.reset(seed=seed)
     policy.reset()
     while env.agents:
         obs, _, term, trunc, infos = env.step(policy(obs))
     assert all(term.values()) and not any(trunc.values())
     last = [infos[a] for a in env.possible_agents]
     assert all(i["at_rest"] == 1.0 and i["rest_speed"] < env.scenario.rest_tol for i in last)
-    assert max(i["speed_ref"] for i in last) > 5 * env.scenario.rest_tol   # the wall push
+    assert max(i["speed_ref"] for i in last) > 2 * env.scenario.rest_tol   # the wall push
     assert last[0]["step"] < 300
 
 
@@ -250,6 +254,12 @@ def test_configuration_space_dilation_kept_up_cell_by_cell_equals_brute_force():
     cs = ConfigurationSpace((9, 9), 0.2, body_radius=0.17)
     blocked = cs.space(occ, [], threshold=0.5, key=0).blocked.reshape(9, 9)
     assert blocked[3:6, 3:6].all() and not blocked[2, 2] and not blocked[4, 2]
+    # a robot standing next to the wall: its disc is open in the view (it must be able to
+    # plan away), but ``clear`` -- where targets come from -- still excludes the grown wall
+    near = cs.space(occ, [[0.7, 0.9]], threshold=0.5, key=1).blocked.reshape(9, 9)
+    clear = cs.clear.reshape(9, 9)
+    assert not near[3, 4] and not near[3, 3] and near[4, 4] and near[5, 5]   # the wall itself stays
+    np.testing.assert_array_equal(clear, ~blocked)
 
 
 def test_goal_directed_fields_match_full_sweeps_where_the_policy_reads_them():

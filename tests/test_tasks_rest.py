@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from coverage_env.tasks.walls import RestMonitor, slide_off, walls_near
+from coverage_env.tasks.walls import RestMonitor, nearest_points, slide_off, wall_distances, walls_near
 
 H = 0.05
 OCC = np.zeros((40, 40), np.float32)
@@ -62,3 +62,24 @@ def test_outside_the_grid_is_wall_and_the_guard_slides_by_the_same_rule():
     v = np.array([0.4, 0.1])
     g = guard.apply(v, NEAR[0], OCC)
     assert g[0] == pytest.approx(0.0, abs=1e-12) and 0.0 < g[1] <= 0.1
+
+
+def test_wall_distance_is_to_the_cells_square_and_the_slide_is_away_from_its_nearest_point():
+    # one 0.2 m wall cell, [0.4, 0.6) x [0.4, 0.6); a point off its corner and one off its face
+    h = 0.2
+    occ = np.zeros((5, 5), np.float32)
+    occ[2, 2] = 1.0
+    corner = np.array([0.3, 0.3])            # 0.1 m from the corner (0.4, 0.4) in x and y
+    off = walls_near(occ[:, :], corner, h, 0.3, 0.5)
+    off = off[np.all(np.abs(off - [0.2, 0.2]) < 1e-12, axis=1)]   # the wall cell (outside cells too)
+    assert wall_distances(off, h)[0] == pytest.approx(np.hypot(0.1, 0.1))
+    # the old rule (centre distance less half a cell) said 0.183 m, 4 cm more
+    assert np.linalg.norm(off[0]) - 0.5 * h == pytest.approx(0.2 * np.sqrt(2) - 0.1)
+    np.testing.assert_allclose(nearest_points(off, h), [[0.1, 0.1]])
+    face = np.array([[0.25, 0.05], [0.05, -0.25], [0.02, 0.03]])     # across a face; inside
+    np.testing.assert_allclose(wall_distances(face, h), [0.15, 0.15, 0.0])
+    np.testing.assert_allclose(nearest_points(face, h), [[0.15, 0.0], [0.0, -0.15], [0.02, 0.03]])
+    # off the diagonal, the push goes along the line to the corner, not to the centre
+    # (that one would leave (0.36, -0.48))
+    v = slide_off(np.array([1.0, 0.0]), np.array([[0.2, 0.15]]), h, 0.4)
+    np.testing.assert_allclose(v, [0.2, -0.4], atol=1e-12)

@@ -146,7 +146,7 @@ class WallGuard:
         off = walls_near(occ, p_chart, self.h, self._reach, self.threshold)
         if off.shape[0] == 0:
             return v
-        dist = wall_distances(off, self.h)   # to the cell's near side, roughly
+        dist = wall_distances(off, self.h)   # to each wall cell's square
         v = slide_off(v, off, self.h, self.slide_radius, dist=dist)
         speed = float(np.linalg.norm(v))
         if speed > 1e-9:

@@ -234,7 +234,7 @@ class GeodesicLloydPolicy:
         if rob.pressed >= self.pressed_steps:
             nav = self._nav_space(occ, geo)
             cells = geo.space._flat                    # the tessellation's vertices as grid cells
-            ok = (geo.tess.owner == k) & ~nav.blocked[cells]
+            ok = (geo.tess.owner == k) & self.cspace.clear[cells]
             if ok.any():
                 d = np.linalg.norm(geo.space.coords - (p + u), axis=1)
                 rob.target = rob.watch = int(cells[np.argmin(np.where(ok, d, np.inf))])

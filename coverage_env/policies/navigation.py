@@ -111,6 +111,13 @@ class ConfigurationSpace:
         self._key = key
         return self._view
 
+    @property
+    def clear(self) -> np.ndarray:
+        """Flat bool per vertex: the cells a robot's centre may occupy as of the last
+        :meth:`space` call (outside the grown walls, without the discs left open round the
+        robots: a target must be such a cell, or the robot drives into the wall to reach it)."""
+        return ~self._dilated.ravel()
+
     def _dilate(self, wall: np.ndarray) -> None:
         """Bring ``self._dilated`` (walls grown by the radius) up to date with ``wall``:
         stamp the footprint round each new wall cell, or one binary dilation when a wall cell

@@ -39,7 +39,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["RestMonitor", "slide_off", "wall_distances", "walls_near"]
+__all__ = ["RestMonitor", "nearest_points", "slide_off", "wall_distances", "walls_near"]
 
 
 def walls_near(occ: np.ndarray, p: np.ndarray, resolution: float, reach: float, threshold: float) -> np.ndarray:
@@ -72,8 +72,20 @@ def _walls_near(occ, px, py, h, ci, cj, r, threshold, out):  # pragma: no cover 
 
 def wall_distances(off: np.ndarray, resolution: float) -> np.ndarray:
     """Distance (m) from the point to each wall cell of ``off`` (from :func:`walls_near`):
-    its centre's less half a cell, roughly its near side."""
-    return np.linalg.norm(off, axis=1) - 0.5 * resolution
+    to the cell's square, 0 inside it.  (Not the centre's distance less half a cell: that is
+    the square's distance only straight across a face; towards a corner it overstates the
+    clearance by up to ``(sqrt(2) - 1) / 2`` of a cell, 4 cm on a 0.2 m grid.)"""
+    a = np.maximum(np.abs(off) - 0.5 * resolution, 0.0)
+    return np.sqrt(a[:, 0] * a[:, 0] + a[:, 1] * a[:, 1])
+
+
+def nearest_points(off: np.ndarray, resolution: float) -> np.ndarray:
+    """Offsets (m) from the point to the nearest point of each wall cell's square (the
+    centre's offset where the point lies inside the square)."""
+    a = np.sign(off) * np.maximum(np.abs(off) - 0.5 * resolution, 0.0)
+    inside = ~np.any(a != 0.0, axis=1)
+    a[inside] = off[inside]
+    return a
 
 
 def slide_off(v: np.ndarray, off: np.ndarray, resolution: float, radius: float, *,
@@ -88,7 +100,8 @@ def slide_off(v: np.ndarray, off: np.ndarray, resolution: float, radius: float, 
         dist = wall_distances(off, resolution)
     k = int(np.argmin(dist))
     if dist[k] < radius:
-        n = off[k] / max(float(np.linalg.norm(off[k])), 1e-9)
+        o = nearest_points(off[k:k + 1], resolution)[0]   # away from the square, not its centre
+        n = o / max(float(np.linalg.norm(o)), 1e-9)
         into = float(v @ n)
         if into > 0:
             v -= into * n
