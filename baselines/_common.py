@@ -123,13 +123,16 @@ class TeamPolicy:
                 yield a, k, chart[k]
 
     def drive(self, k: int, v_chart, p, pose, occ, chart=None) -> np.ndarray:
-        """Wall guard + turn-then-drive: the normalised action for robot ``k``; with the
+        """Wall guard + turn-then-drive (no forward drive into a wall the body touches): the
+        normalised action for robot ``k``; with the
         team's chart positions ``chart``, teammates are slid past and not driven into, as
         the reference policy does."""
         others = None if chart is None else np.delete(np.asarray(chart, float), k, axis=0)
         v = self.guard.apply(np.asarray(v_chart, float), p, occ, others)
+        wedged = self.guard.touching_ahead(p, float(pose[2]) - self.frames.origin[2], occ)
         return drive_action(self.frames.to_world(v, vector=True), pose, self.max_linear[k], self.max_angular[k],
-                            stop=self.stop, k=k, others=None if others is None else self.frames.to_world(others))
+                            stop=self.stop, k=k, others=None if others is None else self.frames.to_world(others),
+                            wall_ahead=wedged)
 
     def density(self, ent, occ) -> np.ndarray:
         """Per-cell density the coverage functional uses, flattened row-major: ``1`` on the

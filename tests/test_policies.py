@@ -392,3 +392,28 @@ def test_planner_cache_key_compares_maps_as_array_equal_does():
     assert not _same_maps(nan, z, nan, z) and not np.array_equal(nan, nan)
     assert not _same_maps(z, z, np.zeros((2, 3), np.float32), z)
     assert _same_maps(None, None, None, None) and not _same_maps(None, None, z, z)
+
+
+def test_no_forward_drive_into_a_wall_the_body_touches():
+    """Turn-then-drive moves along the heading, which can point into a wall the guarded
+    velocity slides along: a robot touching a wall does not drive forward while its heading
+    points into it by more than 10 degrees (it still turns); along, away or not touching it
+    drives."""
+    import math
+
+    from coverage_env.policies.control import WallGuard, drive_action
+
+    h = 0.05
+    occ = np.zeros((40, 40), np.float32)
+    occ[24:, :] = 1.0                          # a wall from x = 1.2 m
+    guard = WallGuard(occ.shape, h, 0.17, threshold=0.5)
+    touching = np.array([1.2 - 0.18, 1.0])     # 1 cm from the body touching it
+    assert guard.touching_ahead(touching, 0.0, occ)                       # square into it
+    assert guard.touching_ahead(touching, math.radians(60), occ)          # 60 degrees off: still into it
+    assert not guard.touching_ahead(touching, math.radians(85), occ)      # 5 degrees into it: allowed
+    assert not guard.touching_ahead(touching, math.pi / 2, occ)           # along it
+    assert not guard.touching_ahead(touching, math.pi, occ)               # away from it
+    assert not guard.touching_ahead(np.array([1.2 - 0.25, 1.0]), 0.0, occ)  # 8 cm off: not touching
+    a = drive_action(np.array([0.0, 0.3]), [1.02, 1.0, math.radians(40)], 0.5, 2.5, wall_ahead=True)
+    b = drive_action(np.array([0.0, 0.3]), [1.02, 1.0, math.radians(40)], 0.5, 2.5)
+    assert a[0] == 0.0 and b[0] > 0.0 and a[1] == b[1] > 0.0               # turns, does not drive

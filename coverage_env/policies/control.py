@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from ..tasks.walls import slide_off, wall_distances, walls_near
+from ..tasks.walls import nearest_points, slide_off, wall_distances, walls_near
 
 __all__ = ["drive_action", "unicycle_command", "teammate_ahead", "TeammateStop", "WallGuard"]
 
@@ -43,13 +43,16 @@ def unicycle_command(v_des: np.ndarray, yaw: float, max_linear: float, max_angul
 
 
 def drive_action(v_world, pose, max_linear: float, max_angular: float, *, stop: "TeammateStop | None" = None,
-                 k: int = 0, others=None) -> np.ndarray:
+                 k: int = 0, others=None, wall_ahead: bool = False) -> np.ndarray:
     """The normalised env action ``(v / max_linear, omega / max_angular)`` (float32) that
     tracks the world velocity ``v_world`` by turn-then-drive (:func:`unicycle_command`) from
     ``pose`` ``(x, y, yaw)``; with ``stop`` and the teammates' world positions ``others``, no
-    forward drive into a teammate in front (robot ``k``'s wait).  The drive every policy of
-    the project shares."""
+    forward drive into a teammate in front (robot ``k``'s wait); with ``wall_ahead``
+    (:meth:`WallGuard.touching_ahead`), none at all (it may still turn).  The drive every
+    policy of the project shares."""
     v, w = unicycle_command(v_world, float(pose[2]), max_linear, max_angular)
+    if wall_ahead:
+        v = 0.0
     if stop is not None and others is not None:
         v = stop.apply(k, v, pose, others)
     return np.array([v / max_linear, w / max_angular], np.float32)
@@ -128,6 +131,27 @@ class WallGuard:
         self.threshold = float(threshold)
         self.cone = float(cone)
         self._reach = max(self.slide_radius, self.look_ahead)
+
+    def touching_ahead(self, p_chart: np.ndarray, heading: float, occ: np.ndarray, *,
+                       contact: float = 0.02, angle: float = math.radians(10)) -> bool:
+        """Whether driving forward along the chart ``heading`` (rad) pushes into a seen wall
+        the body touches: the nearest, within ``contact`` of the body, with the heading more
+        than ``angle`` into it (from along it).  The guard slides the *desired* velocity off walls, but turn-then-
+        drive moves along the heading, up to 60 degrees away from it: a robot wedged at a
+        doorway's wall stub stayed in contact for 250 steps (Intel seed 0), driving at the cap's
+        5 cm/s into the stub while it turned back and forth."""
+        off = walls_near(occ, p_chart, self.h, self.body + contact, self.threshold)
+        if off.shape[0] == 0:
+            return False
+        dist = wall_distances(off, self.h)
+        if not dist.min() < self.body + contact:
+            return False
+        # the contact normal: towards the nearest point of the walls (cells farther along a
+        # flat wall have normals tilted along it, which would forbid driving along it)
+        near = dist <= dist.min() + 1e-3
+        n = nearest_points(off[near], self.h)
+        n /= np.maximum(np.linalg.norm(n, axis=1), 1e-9)[:, None]
+        return bool(np.any(n @ np.array([math.cos(heading), math.sin(heading)]) > math.sin(angle)))
 
     def apply(self, v_chart: np.ndarray, p_chart: np.ndarray, occ: np.ndarray,
               others: np.ndarray | None = None) -> np.ndarray:

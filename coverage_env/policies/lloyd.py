@@ -203,9 +203,10 @@ class GeodesicLloydPolicy:
             pressed = (rob.mode == "lloyd" and wanted > 0.05
                        and float(np.linalg.norm(guarded)) < self.pressed_ratio * wanted)
             rob.pressed = rob.pressed + 1 if pressed else 0
+            wedged = self.guard.touching_ahead(p, float(pose[2]) - self.planner.origin[2], occ)
             actions[a] = drive_action(self.planner.to_world(v_chart, vector=True), pose, self.max_linear[k],
                                       self.max_angular[k], stop=self.stop, k=k,
-                                      others=np.delete(positions, k, axis=0))
+                                      others=np.delete(positions, k, axis=0), wall_ahead=wedged)
         return actions
 
     def _law(self, u: np.ndarray, k: int) -> np.ndarray:

@@ -108,5 +108,6 @@ class RoomKeeper:
         n = float(np.linalg.norm(step))
         v = step / n * 0.6 * self.max_linear if n > 1e-9 else np.zeros(2)
         v = self.guard.apply(v, p, self._occ)
+        wedged = self.guard.touching_ahead(p, float(pose[2]) - self.planner.origin[2], self._occ)
         return {self.agent: drive_action(self.planner.to_world(v, vector=True), pose, self.max_linear,
-                                         self.max_angular)}
+                                         self.max_angular, wall_ahead=wedged)}
