@@ -233,7 +233,7 @@ class GeodesicLloydPolicy:
                 self._reachable(rob, p, occ, geo)  # sweeps the field again if the robot left it
                 return self._descend(rob, p, k)
         if rob.pressed >= self.pressed_steps:
-            nav = self._nav_space(occ, geo)
+            self._nav_space(occ, geo)                  # brings the configuration space to this step
             cells = geo.space._flat                    # the tessellation's vertices as grid cells
             ok = (geo.tess.owner == k) & self.cspace.clear[cells]
             if ok.any():
