@@ -70,7 +70,7 @@ def test_wall_distance_is_to_the_cells_square_and_the_slide_is_away_from_its_nea
     occ = np.zeros((5, 5), np.float32)
     occ[2, 2] = 1.0
     corner = np.array([0.3, 0.3])            # 0.1 m from the corner (0.4, 0.4) in x and y
-    off = walls_near(occ[:, :], corner, h, 0.3, 0.5)
+    off = walls_near(occ, corner, h, 0.3, 0.5)
     off = off[np.all(np.abs(off - [0.2, 0.2]) < 1e-12, axis=1)]   # the wall cell (outside cells too)
     assert wall_distances(off, h)[0] == pytest.approx(np.hypot(0.1, 0.1))
     # the old rule (centre distance less half a cell) said 0.183 m, 4 cm more

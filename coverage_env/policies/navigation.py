@@ -33,6 +33,7 @@ import numpy as np
 from scipy import ndimage
 
 from ..geometry import GridSpace, geodesic_voronoi
+from ..tasks.walls import wall_distances
 
 __all__ = ["ConfigurationSpace", "carrot", "frontier_cells"]
 
@@ -68,9 +69,8 @@ class ConfigurationSpace:
         # square of a wall cell at the stamp's origin (not to its centre: on a 0.2 m grid a
         # wall's diagonal neighbour has its centre 0.28 m from the wall's centre but 0.14 m
         # from its corner, inside a 0.17 m body)
-        ax = np.maximum(np.abs(di) - 0.5, 0.0)
-        ay = np.maximum(np.abs(dj) - 0.5, 0.0)
-        keep = np.sqrt(ax * ax + ay * ay) * self.h < self.radius
+        off = np.stack([di.ravel(), dj.ravel()], axis=1) * self.h
+        keep = (wall_distances(off, self.h) < self.radius).reshape(di.shape)   # the guard's rule
         self._footprint = keep
         self._stamp = (di[keep], dj[keep])
         r = max(1, int(round(float(lookahead) / self.h)))
