@@ -100,16 +100,20 @@ def _accumulate(rec, w, base, cc, ce, csx, csy):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _write_unit(site_metric, k, zx, zy, i, direction, coherence):
-    """Output ``i``: the averaged direction ``(zx, zy)`` scaled to unit length in robot
-    ``k``'s metric, and that length as its coherence (left at zero when it vanishes)."""
-    q = (site_metric[k, 0, 0] * zx * zx + 2.0 * site_metric[k, 0, 1] * zx * zy
-         + site_metric[k, 1, 1] * zy * zy)
+def _write_unit(site_metric, k, sx, sy, c, i, direction, coherence):
+    """Output ``i``: the averaged direction ``(sx, sy) / c`` (a path count ``c`` and summed
+    directions) scaled to unit length in robot ``k``'s metric, and that length as its
+    coherence (left at zero when it vanishes).  The unit vector is ``s / |s|``, whatever
+    ``c``: one square root and two divisions a vertex, not four (the final pass is 5-8 %
+    of a path-averaged sweep, measured)."""
+    q = (site_metric[k, 0, 0] * sx * sx + 2.0 * site_metric[k, 0, 1] * sx * sy
+         + site_metric[k, 1, 1] * sy * sy)
     if q > 0.0:
-        nz = math.sqrt(q)
-        coherence[i] = nz
-        direction[i, 0] = zx / nz
-        direction[i, 1] = zy / nz
+        r = math.sqrt(q)
+        coherence[i] = r / c
+        inv = 1.0 / r
+        direction[i, 0] = sx * inv
+        direction[i, 1] = sy * inv
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -413,7 +417,7 @@ def power_voronoi_sweep(
             dist[i] = vs[v, _OD]
             zx = pdir[v, 0]
             zy = pdir[v, 1]
-            _write_unit(site_metric, np.int64(o), zx, zy, i, direction, coherence)
+            _write_unit(site_metric, np.int64(o), zx, zy, 1.0, i, direction, coherence)
         else:
             dist[i] = np.inf
     return pops
@@ -652,7 +656,7 @@ def voronoi_sweep(
             direction[i, 1] = dirs[code, 1]
             coherence[i] = 1.0 if dirs[code, 0] != 0.0 or dirs[code, 1] != 0.0 else 0.0
             continue
-        _write_unit(site_metric, ko, av[v, _AX] / av[v, _AC], av[v, _AY] / av[v, _AC], i, direction, coherence)
+        _write_unit(site_metric, ko, av[v, _AX], av[v, _AY], av[v, _AC], i, direction, coherence)
     return settled
 
 
