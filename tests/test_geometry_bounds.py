@@ -4,7 +4,8 @@ numba does not check bounds by default, so an out-of-range write corrupts memory
 silently (an earlier version of the power sweep wrote path-average accumulators one row
 past each label).  This test recompiles the kernels with ``NUMBA_BOUNDSCHECK=1`` in a
 subprocess (its own cache folder, so the normal cache is untouched) and runs both sweeps,
-both direction modes, on every kind of space, including the retry after overflow.
+both direction modes, on every kind of space and on reweighted views (the compiled seeds
+and weight lookups with them), including the retry after overflow.
 """
 
 import os
@@ -27,13 +28,15 @@ SCRIPT = textwrap.dedent(
         GridSpace.torus(3.0, 1.0, (30, 60)),
         GridSpace.from_metric([[1.0, 0.3], [0.3, 2.0]], (0, 0), (1, 1), (24, 24), periodic=(True, False)),
     ]
+    for s in spaces[:2] + spaces[4:5]:  # reweighted views (compiled seeds and zeta on planes)
+        spaces.append(s.reweighted(rng.uniform(1e-3, 1.0, s.n_vertices), rng.random(s.n_vertices) < 0.2))
     runs = 0
     for s in spaces:
         for k in (1, 3, 6):
             sites = s.coords[rng.choice(s.n_vertices, k, replace=False)]
             sites = sites + rng.uniform(-0.3, 0.3, (k, 2)) * s.spacing
             sites = np.clip(sites, s.lower + 1e-9, s.upper - 1e-9)
-            if np.any(s.nearest_vertex(sites) < 0):
+            if not s.is_free(sites).all():
                 continue
             scale = float(np.mean(s.upper - s.lower)) ** 2
             for offsets in (None, -rng.uniform(0.0, 0.3, k) * scale):

@@ -376,3 +376,44 @@ def test_power_sweep_labels_stay_bounded_when_offsets_dwarf_distances():
     t = geodesic_voronoi(view, sites, offsets)
     assert t.pops <= 4 * view.n_vertices
     assert np.all(t.owner == 3)       # d^2 <= 0.64 < 9: the offset-0 robot wins everywhere
+
+
+@pytest.mark.parametrize("connectivity", [8, 16])
+def test_compiled_seeds_and_zeta_match_the_numpy_route(connectivity):
+    """Planes and their views take compiled seeds (``_kernels.plane_seeds``) and a compiled
+    ``zeta_at``: the same seed set as the numpy route that curved charts take, the same
+    values to rounding, and the same ``zeta`` bit for bit (``_wraps = True`` forces the
+    numpy route).  Blocked cells drop the seeds into or across them in both."""
+    from coverage_env.geometry.voronoi import _seeds, _validate
+
+    rng = np.random.default_rng(11)
+    base = GridSpace.plane(_office_like(), 0.1, connectivity=connectivity)
+    zeta = _random_zeta(base.n_vertices, 1e-3, 1.0, 5)
+    for space in (base, base.reweighted(zeta), base.reweighted(zeta, rng.random(base.n_vertices) < 0.3)):
+        open_ = ~space.blocked if hasattr(space, "blocked") else np.ones(space.n_vertices, bool)
+        dropped = 0
+        for _ in range(60):
+            p = space.coords[rng.choice(np.flatnonzero(open_), 4, replace=False)]
+            p = p + rng.uniform(-0.5, 0.5, p.shape) * space.spacing
+            p = p[space.is_free(p)]
+            if not len(p):
+                continue
+            p, v = _validate(space, p)
+            g = space.metric(p)
+            fast = _seeds(space, p, v, g)
+            space._wraps = True
+            try:
+                slow = _seeds(space, p, v, g)
+                if hasattr(space, "zeta_at"):
+                    q = rng.uniform(space.lower, space.upper, (200, 2))
+                    z_slow = space.zeta_at(q)
+            finally:
+                space._wraps = False
+            assert np.array_equal(fast[0], slow[0]) and np.array_equal(fast[1], slow[1])
+            for a, b in zip(fast[2:], slow[2:]):
+                np.testing.assert_allclose(a, b, rtol=1e-15, atol=1e-300)
+            if hasattr(space, "zeta_at"):
+                assert np.array_equal(space.zeta_at(q), z_slow)
+            dropped += 4 * len(p) - len(fast[0])
+        if hasattr(space, "blocked") and space.blocked.any():
+            assert dropped > 0  # the blocked-cell rule was exercised

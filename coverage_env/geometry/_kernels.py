@@ -59,7 +59,8 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["bilinear_sums", "check_values", "fill_weights", "power_voronoi_sweep", "voronoi_sweep"]
+__all__ = ["bilinear_sums", "cells_of", "check_values", "fill_weights", "first_duplicate", "plane_seeds", "power_voronoi_sweep",
+           "voronoi_sweep", "zeta_points"]
 
 _TWO64 = 18446744073709551616.0  # 2**64
 
@@ -738,34 +739,166 @@ def fill_weights(zeta, z_grid, blocked, b_grid, flat, pidx, zw, zv, bv, ext):
     return -1
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _bilinear_point(zw, stride, nx, ny, fx, fy):
+    """Bilinear sums of the padded weights ``zw`` at one point ``(fx, fy)`` (cell units
+    from the first cell centre), skipping cells whose weight is not finite: the weighted
+    sum of the usable corners and their weight (the caller divides)."""
+    pad = 2
+    i0 = np.int64(math.floor(fx))
+    j0 = np.int64(math.floor(fy))
+    ax = fx - i0
+    ay = fy - j0
+    sn = 0.0
+    sd = 0.0
+    for a in range(2):
+        wa = ax if a else 1.0 - ax
+        ci = min(max(i0 + a, -pad), nx + pad - 1) + pad
+        for b in range(2):
+            wgt = wa * (ay if b else 1.0 - ay)
+            cj = min(max(j0 + b, -pad), ny + pad - 1) + pad
+            z = zw[ci * stride + cj]
+            w_ok = wgt if z < np.inf else 0.0
+            sn += w_ok * z if w_ok > 0.0 else 0.0
+            sd += w_ok
+    return sn, sd
+
+
 @njit(cache=True, nogil=True)
 def bilinear_sums(zw, stride, nx, ny, rel, num, den):
     """Bilinear interpolation of the padded weights ``zw`` at points ``rel`` (cell units
     from the first cell centre), skipping cells whose weight is not finite: ``num`` gets the
     weighted sum of the usable corners, ``den`` their weight (the caller divides).  The
     same operations, in the same order, as the numpy expression it replaces."""
-    pad = 2
     for m in range(rel.shape[0]):
-        fx = rel[m, 0]
-        fy = rel[m, 1]
-        i0 = np.int64(math.floor(fx))
-        j0 = np.int64(math.floor(fy))
-        ax = fx - i0
-        ay = fy - j0
-        sn = 0.0
-        sd = 0.0
-        for a in range(2):
-            wa = ax if a else 1.0 - ax
-            ci = min(max(i0 + a, -pad), nx + pad - 1) + pad
-            for b in range(2):
-                wgt = wa * (ay if b else 1.0 - ay)
-                cj = min(max(j0 + b, -pad), ny + pad - 1) + pad
-                z = zw[ci * stride + cj]
-                w_ok = wgt if z < np.inf else 0.0
-                sn += w_ok * z if w_ok > 0.0 else 0.0
-                sd += w_ok
-        num[m] = sn
-        den[m] = sd
+        num[m], den[m] = _bilinear_point(zw, stride, nx, ny, rel[m, 0], rel[m, 1])
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _cell(x, lower, spacing, upper, n):
+    """Cell index of coordinate ``x`` along an axis of ``n`` cells (a point on the upper
+    boundary belongs to the last cell); ``-1`` or ``n`` outside."""
+    f = (x - lower) / spacing
+    if not (f >= 0.0 and f < n + 1.0):
+        return -1  # outside (and no float-to-int conversion out of range)
+    i = np.int64(math.floor(f))
+    if i == n and x <= upper * (1 + 1e-12):
+        i = n - 1
+    return i
+
+
+@njit(cache=True, nogil=True)
+def cells_of(points, lower, spacing, upper, nx, ny, out):
+    """``GridSpace.cell_of`` on a chart that does not wrap: grid indices of the cells
+    containing ``points`` into ``out`` (M, 2); returns the first point not finite (as
+    ``-2 - m``) or outside the chart (``m``), else -1.  The same arithmetic as the numpy
+    route."""
+    for m in range(points.shape[0]):
+        x = points[m, 0]
+        y = points[m, 1]
+        if not (abs(x) < np.inf and abs(y) < np.inf):
+            return -2 - m
+    for m in range(points.shape[0]):
+        i = _cell(points[m, 0], lower[0], spacing[0], upper[0], nx)
+        j = _cell(points[m, 1], lower[1], spacing[1], upper[1], ny)
+        if i < 0 or i >= nx or j < 0 or j >= ny:
+            return m
+        out[m, 0] = i
+        out[m, 1] = j
+    return -1
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _zeta_point(zw, stride, lower, spacing, upper, index, zeta, x, y):
+    """``ReweightedSpace.zeta_at`` at one chart point of a chart that does not wrap: the
+    bilinear weight over the usable cells, else the point's own cell's (1 off the grid)."""
+    nx, ny = index.shape
+    num, den = _bilinear_point(zw, stride, nx, ny, (x - lower[0]) / spacing[0] - 0.5,
+                               (y - lower[1]) / spacing[1] - 0.5)
+    if den > 0.0:
+        return num / den
+    ci = _cell(x, lower[0], spacing[0], upper[0], nx)
+    cj = _cell(y, lower[1], spacing[1], upper[1], ny)
+    if not (ci >= 0 and ci < nx and cj >= 0 and cj < ny):
+        return np.nan  # off the chart (the caller raises)
+    own = index[ci, cj]
+    return zeta[own] if own >= 0 else 1.0
+
+
+@njit(cache=True, nogil=True)
+def zeta_points(zw, stride, lower, spacing, upper, index, zeta, points, out):
+    """:func:`_zeta_point` at each of ``points`` (M, 2) into ``out`` (NaN where a point off
+    the chart has no usable cell round it)."""
+    for m in range(points.shape[0]):
+        out[m] = _zeta_point(zw, stride, lower, spacing, upper, index, zeta, points[m, 0], points[m, 1])
+
+
+@njit(cache=True, nogil=True)
+def plane_seeds(sites, lower, spacing, upper, site_v, slot_of, neighbors, coords, index, zw, zeta,
+                pidx, zoff, stride, g_site, slot_vectors, seed_w, seed_r, seed_d, seed_self, seed_edge):
+    """``voronoi._seeds`` on a plane whose metric is ``s(p) I``: ``s = 1`` (``zw`` None) or
+    the weight ``zeta`` of a reweighted view, interpolated as ``ReweightedSpace.zeta_at``
+    does (bilinear over the usable cells, else the point's own cell).  Fills the seed
+    arrays (capacity ``4 n``) and returns how many seeds there are."""
+    n_k = neighbors.shape[1]
+    n_s = slot_vectors.shape[0]
+    m = 0
+    for r in range(sites.shape[0]):
+        px = sites[r, 0]
+        py = sites[r, 1]
+        fx = (px - lower[0]) / spacing[0]
+        fy = (py - lower[1]) / spacing[1]
+        si = 1 if fx - math.floor(fx) >= 0.5 else -1
+        sj = 1 if fy - math.floor(fy) >= 0.5 else -1
+        v0 = site_v[r]
+        g00 = g_site[r, 0, 0]
+        g01 = g_site[r, 0, 1]
+        g11 = g_site[r, 1, 1]
+        for c in range(4):
+            di = si if c == 1 or c == 3 else 0
+            dj = sj if c >= 2 else 0
+            slot = slot_of[di + 2, dj + 2]
+            w = v0
+            if slot >= 0:
+                w = neighbors[v0, slot] if slot < n_k else -1
+                if w < 0:
+                    continue  # no edge (an obstacle, or a cut corner)
+                if zw is not None:  # nor into or across a blocked cell
+                    base = pidx[v0]
+                    zs = (zw[base + zoff[slot, 0]] + zw[base + zoff[slot, 1]]
+                          + zw[base + zoff[slot, 2]] + zw[base + zoff[slot, 3]])
+                    if not zs < np.inf:
+                        continue
+            dx = coords[w, 0] - px
+            dy = coords[w, 1] - py
+            s = 1.0
+            if zw is not None:  # the weight at the segment's midpoint
+                s = _zeta_point(zw, stride, lower, spacing, upper, index, zeta, px + 0.5 * dx, py + 0.5 * dy)
+            seed_w[m] = w
+            seed_r[m] = r
+            seed_d[m] = math.sqrt(s * (dx * dx + dy * dy))
+            dn = math.sqrt(g00 * dx * dx + 2.0 * g01 * dx * dy + g11 * dy * dy)
+            seed_self[m, 0] = dx / dn if dn > 0.0 else 0.0
+            seed_self[m, 1] = dy / dn if dn > 0.0 else 0.0
+            for j in range(n_s):
+                ex = slot_vectors[j, 0]
+                ey = slot_vectors[j, 1]
+                en = math.sqrt(g00 * ex * ex + 2.0 * g01 * ex * ey + g11 * ey * ey)
+                seed_edge[m, j, 0] = ex / en
+                seed_edge[m, j, 1] = ey / en
+            m += 1
+    return m
+
+
+@njit(cache=True, nogil=True)
+def first_duplicate(p):
+    """Index of a row of ``p`` (M, 2) equal to an earlier row, else -1 (pairwise: for the
+    few rows of a team's positions)."""
+    for a in range(1, p.shape[0]):
+        for b in range(a):
+            if p[a, 0] == p[b, 0] and p[a, 1] == p[b, 1]:
+                return a
+    return -1
 
 
 @njit(cache=True, nogil=True)

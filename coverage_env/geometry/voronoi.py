@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._kernels import power_voronoi_sweep, voronoi_sweep
+from ._kernels import first_duplicate, plane_seeds, power_voronoi_sweep, voronoi_sweep
 from .space import GridSpace
 
 __all__ = ["Tessellation", "geodesic_voronoi", "validate_sites"]
@@ -119,18 +119,22 @@ def _validate(space: GridSpace, sites, name: str = "sites") -> tuple[np.ndarray,
         p = p[None]
     if p.ndim != 2 or p.shape[1] != 2 or p.shape[0] == 0:
         raise ValueError(f"{name} must have shape (n, 2) with n >= 1, got {np.shape(sites)}")
-    if not np.all(np.isfinite(p)):
+    if not np.isfinite(p).all():
         bad = int(np.flatnonzero(~np.all(np.isfinite(p), axis=1))[0])
         raise ValueError(f"{name}[{bad}] = {p[bad].tolist()} is not finite")
     p = space.wrap(p)
     v = space.nearest_vertex(p)  # raises outside the chart
-    if np.any(v < 0):
+    if v.min() < 0:
         bad = int(np.flatnonzero(v < 0)[0])
         raise ValueError(f"{name}[{bad}] = {p[bad].tolist()} lies on an obstacle (a cell that is not free)")
-    if space._any_blocked and np.any(space.blocked[v]):
+    if space._any_blocked and space.blocked[v].any():
         bad = int(np.flatnonzero(space.blocked[v])[0])
         raise ValueError(f"{name}[{bad}] = {p[bad].tolist()} lies on a blocked cell")
-    if p.shape[0] > 1:
+    if 1 < p.shape[0] <= 64:  # a team: pairwise, compiled
+        dup = first_duplicate(p)
+        if dup >= 0:
+            raise ValueError(f"duplicate {name}: two robots at {p[dup].tolist()}")
+    elif p.shape[0] > 64:
         order = np.lexsort((p[:, 1], p[:, 0]))
         same = np.all(p[order[1:]] == p[order[:-1]], axis=1)
         if same.any():
@@ -152,6 +156,17 @@ def _seeds(space: GridSpace, sites: np.ndarray, site_v: np.ndarray, g_site: np.n
     """
     n = sites.shape[0]
     K = len(space.offsets)
+    if space._metric is None and not space._wraps and space._extra_direction is None:
+        # a plane (or a reweighted view of one): the same seeds, compiled (a tenth of the time)
+        m_cap = 4 * n
+        w, robot, d0 = np.empty(m_cap, np.int64), np.empty(m_cap, np.int64), np.empty(m_cap)
+        self_dir, edge = np.empty((m_cap, 2)), np.empty((m_cap, K + 1, 2))
+        view = space._zw is not None
+        m = plane_seeds(sites, space.lower, space.spacing, space.upper, np.asarray(site_v, np.int64),
+                        space._slot_of, space.neighbors, space.coords, space._index,
+                        space._zw if view else None, space.zeta if view else space._ones, space._pidx,
+                        space._zoff, space._stride, g_site, space._slot_vectors, w, robot, d0, self_dir, edge)
+        return w[:m], robot[:m], d0[:m], self_dir[:m], edge[:m]
     rel = (sites - space.lower) / space.spacing
     up = (rel - np.floor(rel)) >= 0.5
     si = np.where(up[:, 0], 1, -1)
