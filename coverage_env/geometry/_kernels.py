@@ -662,13 +662,15 @@ def voronoi_sweep(
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def cell_sums(owner, dist, direction, phi, volume, offsets, mass, moment, cost):
+def cell_sums(owner, dist, direction, phi, volume, area, offsets, mass, moment, cost):
     """Per-robot sums over the cells in one pass (outputs zeroed here): ``mass`` =
     sum phi dA, ``moment`` = sum d z phi dA, ``cost`` = sum (d^2 + c_k) phi dA.
 
-    Sums run in registers along each run of vertices with one owner (cells are
-    contiguous in the grid's order) and are flushed when the owner changes, so no add
-    waits on the store of the one before."""
+    ``phi`` None is a density of 1, ``volume`` None a uniform area element ``area`` (the
+    plane's): numba prunes the loads, and the pass reads 28 bytes a vertex instead of 44
+    (it runs at memory speed).  Sums run in registers along each run of vertices with one
+    owner (cells are contiguous in the grid's order) and are flushed when the owner
+    changes, so no add waits on the store of the one before."""
     for k in range(mass.shape[0]):
         mass[k] = 0.0
         moment[k, 0] = 0.0
@@ -694,7 +696,10 @@ def cell_sums(owner, dist, direction, phi, volume, offsets, mass, moment, cost):
             cur = k
         if k < 0:
             continue
-        w = phi[i] * volume[i]
+        if phi is None:
+            w = area if volume is None else volume[i]
+        else:
+            w = phi[i] * (area if volume is None else volume[i])
         d = dist[i]
         dw = d * w
         sm += w

@@ -111,7 +111,9 @@ def cell_moments(space: GridSpace, tess: Tessellation, density=None, *, check_fi
     phi = check_density(space, density, check_finite)
     n = tess.n_robots
     mass, moment, cost = np.empty(n), np.empty((n, 2)), np.empty(n)
-    cell_sums(tess.owner, tess.distance, tess.direction, phi, space.volume, tess.offsets, mass, moment, cost)
+    area = space._uniform_area
+    cell_sums(tess.owner, tess.distance, tess.direction, None if phi is space._ones else phi,
+              space.volume if area is None else None, 0.0 if area is None else area, tess.offsets, mass, moment, cost)
     return CellMoments(mass=mass, moment=moment, cost=cost)
 
 

@@ -196,6 +196,8 @@ class GridSpace:
         )
         self.volume = np.sqrt(det) * float(np.prod(self.spacing))
         self.volume.setflags(write=False)
+        # the area element where it is one number (planes): the cell sums then load none
+        self._uniform_area = float(self.volume[0]) if np.all(self.volume == self.volume[0]) else None
         self._ones = np.ones(self.n_vertices)  # the default density
         self._ones.setflags(write=False)
 
