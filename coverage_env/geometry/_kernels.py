@@ -3,10 +3,12 @@
 Two sweeps over a fixed-degree neighbour table with a circular bucket queue (Dial's
 algorithm): :func:`voronoi_sweep`, the multi-source Dijkstra for equal offsets (one label
 per vertex), and :func:`power_voronoi_sweep`, its multi-label form for exact power cells;
-and :func:`cell_sums`, the per-cell integrals of the coverage functional.  The two
-sweeps repeat the shape of their bucket loop and relaxation on purpose: each is
-specialised to its own per-vertex layout, and a shared helper taking arrays in the
-hot loop costs numba its reference counting there.
+and :func:`cell_sums`, the per-cell integrals of the coverage functional; and the per-call
+helpers of planes and their views, which would otherwise be a few dozen small numpy calls
+(:func:`plane_seeds`, :func:`cells_of`, :func:`zeta_points`, :func:`first_duplicate`, and
+the view's :func:`fill_weights`).  The two sweeps repeat the shape of their bucket loop and
+relaxation on purpose: each is specialised to its own per-vertex layout, and a shared
+helper taking arrays in the hot loop costs numba its reference counting there.
 
 Why the pieces are as they are
 ------------------------------
