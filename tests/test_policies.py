@@ -282,7 +282,7 @@ def test_goal_directed_fields_match_full_sweeps_where_the_policy_reads_them():
     np.testing.assert_array_equal(carrot(part, robot, cs, target, 0.5), carrot(full, robot, cs, target, 0.5))
 
 
-def _small_policy(shape=(60, 40), h=0.05):
+def _small_policy(shape=(60, 40), h=0.05, **kwargs):
     """The reference policy over a synthetic exploration grid (no env, no simulator)."""
     from coverage_env.tasks import get_scenario
 
@@ -291,7 +291,7 @@ def _small_policy(shape=(60, 40), h=0.05):
     static = types.SimpleNamespace(scenario=scen, grid=grid, possible_agents=[f"robot_{i}" for i in range(scen.n_robots)],
                                    max_linear=np.full(scen.n_robots, 0.5), max_angular=np.full(scen.n_robots, 2.5),
                                    body_radius=0.17, control_dt=0.1)
-    return GeodesicLloydPolicy(static)
+    return GeodesicLloydPolicy(static, **kwargs)
 
 
 def test_commitment_covers_the_drive_and_unseen_targets_are_left_for_a_while():
@@ -321,8 +321,9 @@ def test_view_points_see_a_frontier_slot_narrower_than_the_robot():
     in the slot, with no believed wall on the straight line, in a part of the configuration
     space a robot stands in.  The nearest configuration first; where it is behind the slot's
     wall, the nearest one that sees (down the slot from its mouth); none beyond reach, none
-    for a robot shut in elsewhere, none without a frontier."""
-    pol = _small_policy()
+    for a robot shut in elsewhere, none without a frontier.  ``view_reach`` 1.5 m here (the
+    default is 3 m), so that the grid, 3 x 2 m, can hold a frontier beyond it."""
+    pol = _small_policy(view_reach=1.5)
     nx, ny = pol.shape
     occ = np.zeros((nx, ny), np.float32)
     ent = np.zeros((nx, ny), np.float32)
@@ -362,11 +363,19 @@ def test_view_points_see_a_frontier_slot_narrower_than_the_robot():
     assert pol._view_points(nav_box, box, allowed, inside) == (None, None)
     pol._views = None
     assert pol._view_points(nav_box, box, allowed, inside + [[0.5, 1.7]])[0] is not None
-    # seen 1.4 m deep: the mouth is 1.65 m from the frontier, beyond view_reach
+    # seen 1.4 m deep: the mouth is 1.65 m from the frontier, beyond view_reach; within the
+    # default 3 m, the nearest that sees is down the slot from its mouth
     ent[30:58, 19:23] = 0.0
     pol._frontier_cache, pol._views = None, None
     assert pol._frontier()[58, 19:23].all()
     assert pol._view_points(nav, occ, allowed, robot) == (None, None)
+    far = _small_policy()
+    assert far.view_reach == 3.0
+    nav_far = far.cspace.space(occ, robot, far.scenario.occupied_threshold, key=1)
+    far._maps, far._frontier_cache, far._views = (ent, occ), None, None
+    stands, watched = far._view_points(nav_far, occ, allowed, robot)
+    assert stands is not None and set(watched // ny) == {58} and np.all(stands // ny < 30)
+    assert np.all(np.linalg.norm(c[stands] - c[watched], axis=1) <= far.view_reach + 1e-9)
     pol._frontier_cache, pol._views = None, None
     pol._maps = (np.zeros_like(ent), occ)                # all seen: no frontier, no view point
     assert pol._view_points(nav, occ, allowed, robot) == (None, None)

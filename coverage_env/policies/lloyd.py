@@ -110,7 +110,10 @@ class GeodesicLloydPolicy:
         A target not seen when its commitment ends is no target for this many steps.
     view_reach : float
         How far (m) from a frontier cell the configuration space excludes a robot may stand
-        to see it (used only when no frontier cell is reachable).
+        to see it (used only when no frontier cell is reachable).  3 m: with 1.5 m, Stata
+        seed 0 ended 2 cells short at 6,000 steps; with 3 m the cells of a wedge between
+        diagonal walls are seen from 2.6-3 m and it is done at 3,604, and 6 of the 7
+        real-map runs end done instead of 5 (README, real maps).
     """
 
     def __init__(self, env, *, gain: float = 1.0, u_min: float = 0.15, commit_steps: int = 150,
@@ -118,7 +121,7 @@ class GeodesicLloydPolicy:
                  margin: float = 0.05, blacklist_radius: float = 0.5, pressed_ratio: float = 0.3,
                  pressed_steps: int = 10, lookahead: float = 0.35, field_slack: float = 1.0,
                  travel_slack: float = 1.5, view_steps: int = 30, retry_steps: int = 600,
-                 view_reach: float = 1.5) -> None:
+                 view_reach: float = 3.0) -> None:
         s = env.scenario
         self.scenario = s
         self.agents = list(env.possible_agents)
