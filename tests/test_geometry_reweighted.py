@@ -378,12 +378,43 @@ def test_power_sweep_labels_stay_bounded_when_offsets_dwarf_distances():
     assert np.all(t.owner == 3)       # d^2 <= 0.64 < 9: the offset-0 robot wins everywhere
 
 
+def _zeta_reference(view, q):
+    """``zeta_at`` by its definition, in plain Python: bilinear from the cell centres over
+    the corner cells that are free and not blocked (renormalised; corners off the grid carry
+    nothing), else the point's own cell's weight (1 on an obstacle)."""
+    nx, ny = view.shape
+    z = np.full((nx, ny), np.inf)
+    z[view.cells[:, 0], view.cells[:, 1]] = np.where(view.blocked, np.inf, view.zeta)
+    out = np.empty(len(q))
+    for m, (x, y) in enumerate(q):
+        fx = (x - view.lower[0]) / view.spacing[0] - 0.5
+        fy = (y - view.lower[1]) / view.spacing[1] - 0.5
+        i0, j0 = int(np.floor(fx)), int(np.floor(fy))
+        ax, ay = fx - i0, fy - j0
+        sn = sd = 0.0
+        for a in range(2):
+            wa = ax if a else 1.0 - ax
+            for b in range(2):
+                wgt = wa * (ay if b else 1.0 - ay)
+                i, j = i0 + a, j0 + b
+                zc = z[i, j] if 0 <= i < nx and 0 <= j < ny else np.inf
+                w_ok = wgt if zc < np.inf else 0.0
+                sn += w_ok * zc if w_ok > 0.0 else 0.0
+                sd += w_ok
+        if sd > 0.0:
+            out[m] = sn / sd
+        else:
+            own = view.nearest_vertex([x, y])
+            out[m] = view.zeta[own] if own >= 0 else 1.0
+    return out
+
+
 @pytest.mark.parametrize("connectivity", [8, 16])
 def test_compiled_seeds_and_zeta_match_the_numpy_route(connectivity):
-    """Planes and their views take compiled seeds (``_kernels.plane_seeds``) and a compiled
-    ``zeta_at``: the same seed set as the numpy route that curved charts take, the same
-    values to rounding, and the same ``zeta`` bit for bit (``_wraps = True`` forces the
-    numpy route).  Blocked cells drop the seeds into or across them in both."""
+    """Planes and their views take compiled seeds (``_kernels.plane_seeds``): the same seed
+    set as the numpy route that curved charts take (``_wraps = True`` forces it), the same
+    values to rounding.  Blocked cells drop the seeds into or across them in both.
+    ``zeta_at`` (compiled for every chart) equals its definition bit for bit."""
     from coverage_env.geometry.voronoi import _seeds, _validate
 
     rng = np.random.default_rng(11)
@@ -404,16 +435,14 @@ def test_compiled_seeds_and_zeta_match_the_numpy_route(connectivity):
             space._wraps = True
             try:
                 slow = _seeds(space, p, v, g)
-                if hasattr(space, "zeta_at"):
-                    q = rng.uniform(space.lower, space.upper, (200, 2))
-                    z_slow = space.zeta_at(q)
             finally:
                 space._wraps = False
             assert np.array_equal(fast[0], slow[0]) and np.array_equal(fast[1], slow[1])
             for a, b in zip(fast[2:], slow[2:]):
                 np.testing.assert_allclose(a, b, rtol=1e-15, atol=1e-300)
             if hasattr(space, "zeta_at"):
-                assert np.array_equal(space.zeta_at(q), z_slow)
+                q = rng.uniform(space.lower, space.upper, (200, 2))
+                assert np.array_equal(space.zeta_at(q), _zeta_reference(space, q))
             dropped += 4 * len(p) - len(fast[0])
         if hasattr(space, "blocked") and space.blocked.any():
             assert dropped > 0  # the blocked-cell rule was exercised

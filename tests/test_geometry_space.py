@@ -141,27 +141,34 @@ def test_points_outside_or_nan():
     assert s.is_free([4.99, 4.99])[0]
 
 
-def test_compiled_cell_lookup_matches_the_numpy_route():
-    """Charts that do not wrap find cells with a compiled pass (``_kernels.cells_of``); it
-    must give the numpy route's cells, including points on the upper boundary (the last
-    cell) and the same errors outside or for NaN.  ``_wraps = True`` forces the numpy route."""
+def test_compiled_cell_lookup_matches_the_floor_of_the_chart_coordinates():
+    """Cells are found with a compiled pass (``_kernels.cells_of``, after wrapping where the
+    chart wraps); it must give ``floor((p - lower) / spacing)`` (the reference below, in
+    numpy), with points on the upper boundary in the last cell, and raise outside or for
+    NaN."""
     rng = np.random.default_rng(3)
     free = rng.random((37, 23)) < 0.8
     free[0, 0] = True
     s = GridSpace.plane(free, 0.07, origin=(-1.3, 2.1))
-    numpy_route = GridSpace.plane(free, 0.07, origin=(-1.3, 2.1))
-    numpy_route._wraps = True
-    assert not s._wraps
+
+    def reference(pts):
+        ij = np.floor((pts - s.lower) / s.spacing).astype(np.int64)
+        for ax in range(2):
+            on_edge = (ij[:, ax] == s.shape[ax]) & (pts[:, ax] <= s.upper[ax] * (1 + 1e-12))
+            ij[on_edge, ax] = s.shape[ax] - 1
+        assert np.all((ij >= 0) & (ij < np.array(s.shape)))
+        return ij
+
     pts = s.lower + rng.uniform(0, 1, (5000, 2)) * (s.upper - s.lower)
     edges = np.array([[s.upper[0], s.lower[1]], [s.lower[0], s.upper[1]], s.upper, s.lower,
                       [s.upper[0] * (1 + 1e-13), 2.5]])   # on the boundary: the last cells
     pts = np.vstack([pts, edges, s.coords[:50]])
-    assert np.array_equal(s.cell_of(pts), numpy_route.cell_of(pts))
-    assert np.array_equal(s.nearest_vertex(pts), numpy_route.nearest_vertex(pts))
+    ref = reference(pts)
+    assert np.array_equal(s.cell_of(pts), ref)
+    assert np.array_equal(s.nearest_vertex(pts), [s.vertex_of_cell(i, j) for i, j in ref])
+    assert np.array_equal(ref[-50:], s.cells[:50])
     for bad in ([[s.upper[0] + 1e-3, 2.5]], [[s.lower[0] - 1e-9, 2.5]], [[0.0, 1e300]], [[-1e300, 3.0]]):
-        for space in (s, numpy_route):
-            with pytest.raises(ValueError, match="outside the chart"), np.errstate(invalid="ignore"):
-                space.cell_of(bad)
-    for space in (s, numpy_route):
-        with pytest.raises(ValueError, match="finite"):
-            space.cell_of([[0.0, 3.0], [np.inf, 3.0]])
+        with pytest.raises(ValueError, match="outside the chart"):
+            s.cell_of(bad)
+    with pytest.raises(ValueError, match="finite"):
+        s.cell_of([[0.0, 3.0], [np.inf, 3.0]])

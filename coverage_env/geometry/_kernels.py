@@ -6,7 +6,8 @@ per vertex), and :func:`power_voronoi_sweep`, its multi-label form for exact pow
 and :func:`cell_sums`, the per-cell integrals of the coverage functional; and the per-call
 helpers of planes and their views, which would otherwise be a few dozen small numpy calls
 (:func:`plane_seeds`, :func:`cells_of`, :func:`zeta_points`, :func:`first_duplicate`, and
-the view's :func:`fill_weights`).  The two sweeps repeat the shape of their bucket loop and
+the view's :func:`fill_weights`); ``cells_of`` and ``zeta_points`` serve every chart (the
+caller wraps the points first), ``plane_seeds`` planes and their views.  The two sweeps repeat the shape of their bucket loop and
 relaxation on purpose: each is specialised to its own per-vertex layout, and a shared
 helper taking arrays in the hot loop costs numba its reference counting there.
 
@@ -61,7 +62,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["bilinear_sums", "cells_of", "check_values", "fill_weights", "first_duplicate", "plane_seeds", "power_voronoi_sweep",
+__all__ = ["cells_of", "check_values", "fill_weights", "first_duplicate", "plane_seeds", "power_voronoi_sweep",
            "voronoi_sweep", "zeta_points"]
 
 _TWO64 = 18446744073709551616.0  # 2**64
@@ -771,16 +772,6 @@ def _bilinear_point(zw, stride, nx, ny, fx, fy):
     return sn, sd
 
 
-@njit(cache=True, nogil=True)
-def bilinear_sums(zw, stride, nx, ny, rel, num, den):
-    """Bilinear interpolation of the padded weights ``zw`` at points ``rel`` (cell units
-    from the first cell centre), skipping cells whose weight is not finite: ``num`` gets the
-    weighted sum of the usable corners, ``den`` their weight (the caller divides).  The
-    same operations, in the same order, as the numpy expression it replaces."""
-    for m in range(rel.shape[0]):
-        num[m], den[m] = _bilinear_point(zw, stride, nx, ny, rel[m, 0], rel[m, 1])
-
-
 @njit(cache=True, nogil=True, inline="always")
 def _cell(x, lower, spacing, upper, n):
     """Cell index of coordinate ``x`` along an axis of ``n`` cells (a point on the upper
@@ -796,10 +787,9 @@ def _cell(x, lower, spacing, upper, n):
 
 @njit(cache=True, nogil=True)
 def cells_of(points, lower, spacing, upper, nx, ny, out):
-    """``GridSpace.cell_of`` on a chart that does not wrap: grid indices of the cells
-    containing ``points`` into ``out`` (M, 2); returns the first point not finite (as
-    ``-2 - m``) or outside the chart (``m``), else -1.  The same arithmetic as the numpy
-    route."""
+    """``GridSpace.cell_of`` for points already wrapped into the chart: grid indices of the
+    cells containing ``points`` into ``out`` (M, 2); returns the first point not finite (as
+    ``-2 - m``) or outside the chart (``m``), else -1."""
     for m in range(points.shape[0]):
         x = points[m, 0]
         y = points[m, 1]
@@ -817,8 +807,9 @@ def cells_of(points, lower, spacing, upper, nx, ny, out):
 
 @njit(cache=True, nogil=True, inline="always")
 def _zeta_point(zw, stride, lower, spacing, upper, index, zeta, x, y):
-    """``ReweightedSpace.zeta_at`` at one chart point of a chart that does not wrap: the
-    bilinear weight over the usable cells, else the point's own cell's (1 off the grid)."""
+    """``ReweightedSpace.zeta_at`` at one chart point (wrapped into the chart): the bilinear
+    weight over the usable cells, else the point's own cell's (1 on an obstacle, NaN off
+    the chart)."""
     nx, ny = index.shape
     num, den = _bilinear_point(zw, stride, nx, ny, (x - lower[0]) / spacing[0] - 0.5,
                                (y - lower[1]) / spacing[1] - 0.5)

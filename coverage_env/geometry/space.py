@@ -35,7 +35,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from ._kernels import bilinear_sums, cells_of, fill_weights, zeta_points
+from ._kernels import cells_of, fill_weights, zeta_points
 
 __all__ = ["GridSpace", "MetricFunction", "ReweightedSpace"]
 
@@ -530,31 +530,14 @@ class GridSpace:
     def cell_of(self, points: np.ndarray) -> np.ndarray:
         """Grid indices ``(i, j)`` of the cells containing chart points; raises outside."""
         p = np.asarray(points, dtype=float).reshape(-1, 2)
-        if not self._wraps:  # compiled, the same arithmetic (a tenth of the numpy route's time)
-            ij = np.empty(p.shape, dtype=np.int64)
-            bad = cells_of(p, self.lower, self.spacing, self.upper, self.shape[0], self.shape[1], ij)
-            if bad < -1:
-                raise ValueError("point coordinates must be finite (got NaN or inf)")
-            if bad >= 0:
-                raise ValueError(
-                    f"point {p[bad].tolist()} lies outside the chart "
-                    f"[{self.lower[0]}, {self.upper[0]}] x [{self.lower[1]}, {self.upper[1]}]"
-                )
-            return ij
-        if not np.all(np.isfinite(p)):
+        q = self.wrap(p) if self._wraps else p
+        ij = np.empty(q.shape, dtype=np.int64)
+        bad = cells_of(q, self.lower, self.spacing, self.upper, self.shape[0], self.shape[1], ij)
+        if bad < -1:
             raise ValueError("point coordinates must be finite (got NaN or inf)")
-        p = self.wrap(p)
-        rel = (p - self.lower) / self.spacing
-        ij = np.floor(rel).astype(np.int64)
-        # points on the upper boundary belong to the last cell
-        for ax in range(2):
-            on_edge = (ij[:, ax] == self.shape[ax]) & (p[:, ax] <= self.upper[ax] * (1 + 1e-12))
-            ij[on_edge, ax] = self.shape[ax] - 1
-        outside = np.any((ij < 0) | (ij >= np.array(self.shape)), axis=1)
-        if np.any(outside):
-            bad = np.asarray(points, dtype=float).reshape(-1, 2)[outside][0]
+        if bad >= 0:
             raise ValueError(
-                f"point {bad.tolist()} lies outside the chart "
+                f"point {p[bad].tolist()} lies outside the chart "
                 f"[{self.lower[0]}, {self.upper[0]}] x [{self.lower[1]}, {self.upper[1]}]"
             )
         return ij
@@ -954,24 +937,12 @@ class ReweightedSpace(GridSpace):
         Cells that are blocked or not free carry no weight (the rest are renormalised), so a
         point in a free cell always gets a positive finite value.
         """
-        if not self._wraps:  # compiled, the same arithmetic
-            p = np.asarray(points, dtype=float).reshape(-1, 2)
-            out = np.empty(p.shape[0])
-            zeta_points(self._zw, self._stride, self.lower, self.spacing, self.upper, self._index, self.zeta,
-                        p, out)
-            if np.isnan(out).any():
-                self.cell_of(p[np.isnan(out)])  # raises: a point off the chart
-            return out
-        p = self.wrap(np.asarray(points, dtype=float).reshape(-1, 2))
-        rel = (p - self.lower) / self.spacing - 0.5
-        num = np.empty(p.shape[0])
-        den = np.empty(p.shape[0])
-        bilinear_sums(self._zw, self._stride, self.shape[0], self.shape[1], rel, num, den)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            out = num / den
-        if np.any(~(den > 0)):  # no usable neighbour cell: the point's own cell (or 1)
-            own = self.nearest_vertex(p[~(den > 0)])
-            out[~(den > 0)] = np.where(own >= 0, self.zeta[np.maximum(own, 0)], 1.0)
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        q = self.wrap(p) if self._wraps else p
+        out = np.empty(q.shape[0])
+        zeta_points(self._zw, self._stride, self.lower, self.spacing, self.upper, self._index, self.zeta, q, out)
+        if np.isnan(out).any():
+            self.cell_of(p[np.isnan(out)])  # raises: a point off the chart, or not finite
         return out
 
     def metric(self, points, *, _where: str = "") -> np.ndarray:
