@@ -422,6 +422,38 @@ def test_sweeps_grow_their_work_arrays_and_give_the_same_answer(offsets):
     np.testing.assert_array_equal(t.direction, ref.direction)
 
 
+def test_power_sweeps_in_a_row_match_fresh_spaces():
+    """The power sweep leaves its per-vertex records as it found them (it resets them in
+    its output pass instead of filling them first).  A run of sweeps on one space and its
+    reweighted views -- teams of 2, 3, 5, 2, 6 and 4 robots (more robots than the records
+    were reset for; records growing past their first 4 columns), equal offsets in between,
+    views with blocked cells -- gives what each sweep gives on a space of its own, bit for
+    bit.  (The overflow path, which leaves them dirty, is the test above.)"""
+    rng = np.random.default_rng(7)
+    free = np.ones((50, 60), bool)
+    free[15:35, 25:28] = False
+    zeta = rng.uniform(0.01, 1.0, free.shape)
+    blocked = np.zeros(free.shape, bool)
+    blocked.flat[rng.choice(free.size, 200, replace=False)] = True
+    open_cells = np.argwhere(free & ~blocked)
+
+    def sites_for(n, sp):
+        return (open_cells[rng.choice(len(open_cells), n, replace=False)] + 0.5) * 0.02
+
+    shared = GridSpace.plane(free, cell_size=0.02)
+    runs = [(2, "power", False), (3, "power", True), (4, "equal", True), (5, "power", False),
+            (2, "power", True), (6, "power", False), (3, "equal", False), (4, "power", True)]
+    for n, kind, view in runs:
+        fresh = GridSpace.plane(free, cell_size=0.02)
+        sites = sites_for(n, fresh)
+        offsets = None if kind == "equal" else -rng.uniform(0.0, 0.05, n)
+        a = shared.reweighted(zeta, blocked) if view else shared
+        b = fresh.reweighted(zeta, blocked) if view else fresh
+        t, ref = geodesic_voronoi(a, sites, offsets), geodesic_voronoi(b, sites, offsets)
+        for field in ("owner", "distance", "direction", "coherence"):
+            np.testing.assert_array_equal(getattr(t, field), getattr(ref, field), err_msg=f"{n} {kind} {field}")
+
+
 # ---------------------------------------------------------------- input validation
 @pytest.mark.parametrize(
     "sites, offsets, message",

@@ -48,6 +48,14 @@ Why the pieces are as they are
   has pushed there, one label per (vertex, robot) and distance); all tight predecessors
   are settled in earlier buckets, so the sum is complete when the label pops.  Counts are kept as mantissa and power-of-two
   exponent, so they neither overflow nor underflow on large grids.
+* **Records left clean** (power cells).  The per-vertex records (``vs``, ``kd``: 64 bytes a
+  vertex with 4 robots) are put back to their initial state by the output pass, which reads
+  them anyway, for the vertices a label reached; the next sweep fills them only when they
+  are dirty (the first sweep, an overflow, more robots than were reset).  Filling them
+  first was a separate pass over 6 MB on the office map: the office power sweep 4.37 ->
+  4.07 ms alone, 4.45 -> 4.31 ms with the gradient (three runs each, alternating).  The
+  equal-offset sweep's ``vd`` (8 bytes a vertex) is still filled first: resetting it in its
+  output pass measured 2-3 % slower.
 * **Early stop** (equal offsets).  Buckets come up in order of distance, so the sweep may
   end once the next bucket starts beyond a ``cutoff``: every vertex nearer than that
   bucket's start is settled exactly, the rest stay unsettled.  Flagged ``stop`` vertices
@@ -154,6 +162,8 @@ def power_voronoi_sweep(
     bq,  # scratch (nbuckets, bucket capacity) int32 labels in each bucket
     bn,  # scratch (nbuckets,) int64 bucket lengths
     kd,  # scratch (Np, >= n) float64 shortest label of each robot pushed at each vertex
+    clean,  # in/out (1,) int64: how many columns of ``kd`` (and ``vs``, where > 0) are in
+    # their initial state at every vertex; the sweep leaves them so when it completes
     site_metric,  # (n, 2, 2) float64 metric at each robot
     owner,  # out (N,) int32
     dist,  # out (N,) float64
@@ -173,14 +183,18 @@ def power_voronoi_sweep(
     inv_w = 1.0 / width
     mask = nbuckets - 1
     n_rob = offsets.shape[0]
-    for i in range(pidx.shape[0]):
-        v = pidx[i]
-        vs[v, _OD] = np.inf
-        vs[v, _SD] = np.inf
-        vs[v, _SK] = -1.0
-        vs[v, _OW] = -1.0
-        for r in range(n_rob):
-            kd[v, r] = np.inf
+    was_clean = clean[0]
+    clean[0] = 0  # an early return (overflow) leaves the records dirty
+    if was_clean < n_rob:
+        for i in range(pidx.shape[0]):
+            v = pidx[i]
+            vs[v, _OD] = np.inf
+            vs[v, _SD] = np.inf
+            vs[v, _SK] = -1.0
+            vs[v, _OW] = -1.0
+            for r in range(n_rob):
+                kd[v, r] = np.inf
+        was_clean = n_rob
     bn[:] = 0
     top = 0
     nfree = 0
@@ -410,7 +424,7 @@ def power_voronoi_sweep(
                 if replace:
                     vs[w, _SK] = kf
                     vs[w, _SD] = nd
-    for i in range(pidx.shape[0]):
+    for i in range(pidx.shape[0]):  # the output, and every record back to its initial state
         v = pidx[i]
         o = vs[v, _OW]
         owner[i] = np.int32(o)
@@ -424,6 +438,14 @@ def power_voronoi_sweep(
             _write_unit(site_metric, np.int64(o), zx, zy, 1.0, i, direction, coherence)
         else:
             dist[i] = np.inf
+        if vs[v, _SK] >= 0.0:  # a vertex no label reached is still in its initial state
+            vs[v, _OD] = np.inf
+            vs[v, _SD] = np.inf
+            vs[v, _SK] = -1.0
+            vs[v, _OW] = -1.0
+            for r in range(n_rob):
+                kd[v, r] = np.inf
+    clean[0] = was_clean
     return pops
 
 
@@ -647,13 +669,14 @@ def voronoi_sweep(
         direction[i, 0] = 0.0
         direction[i, 1] = 0.0
         coherence[i] = 0.0
-        if not vd[v] < 0.0:
+        dv = vd[v]
+        if not dv < 0.0:
             owner[i] = -1
             dist[i] = np.inf
             continue
         ko = np.int64(vk[v])
         owner[i] = ko
-        dist[i] = -vd[v] - 1.0
+        dist[i] = -dv - 1.0
         if av is None:  # first edges are metric-unit already (zero at a robot's own point)
             code = vf[v]
             direction[i, 0] = dirs[code, 0]

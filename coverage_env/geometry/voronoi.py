@@ -235,7 +235,8 @@ def _robot_scratch(space: GridSpace, n: int) -> tuple[np.ndarray, np.ndarray]:
     if kd is None or kd.shape[1] < n:
         sc["kd"] = np.empty((space._n_pad, max(n, 4)))
         sc["kl"] = np.empty((space._n_pad, max(n, 4)), dtype=np.int32)
-    return sc["kd"], sc["kl"]
+        sc["clean"] = np.zeros(1, dtype=np.int64)  # the sweep initialises them first
+    return sc["kd"], sc["kl"], sc["clean"]
 
 
 def _grow(space: GridSpace, code: int) -> None:
@@ -351,12 +352,12 @@ def geodesic_voronoi(
                 scratch["bn"], g_site, owner, dist, direc, coherence,
             )
         else:
-            kd, kl = _robot_scratch(space, n)
+            kd, kl, clean = _robot_scratch(space, n)
             pops = power_voronoi_sweep(
                 *layout, space._pidx[sv], sk, sd, dirs, c, average, width, nbuckets,
                 space._pidx, scratch["vs"], kl, scratch["pdir"], scratch["ld"], scratch["li"],
                 scratch["la"], scratch["fstack"], scratch["bq"], scratch["bn"], kd,
-                g_site, owner,
+                clean, g_site, owner,
                 dist, direc, coherence,
             )
         if pops >= 0:
