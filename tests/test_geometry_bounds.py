@@ -45,8 +45,6 @@ SCRIPT = textwrap.dedent(
                     if sc:  # force the overflow-and-retry path now and then
                         sc["bcap"] = 1
                         sc["bq"] = np.empty((sc["bq"].shape[0], 1), dtype=np.int32)
-                        for key in ("ld", "li", "la", "fstack"):
-                            sc[key] = sc[key][:2].copy()
                     t = geodesic_voronoi(s, sites, offsets, direction=mode)
                     coverage_gradient(s, t)
                     runs += 1

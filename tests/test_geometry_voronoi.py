@@ -399,8 +399,9 @@ def test_path_counts_do_not_overflow_on_large_grids():
 
 @pytest.mark.parametrize("offsets", [None, [0.0, -0.02, -0.05]])
 def test_sweeps_grow_their_work_arrays_and_give_the_same_answer(offsets):
-    """Start from one-entry buckets and a four-label pool: the sweep reports overflow,
-    the caller doubles the arrays and reruns until it fits, with the same result."""
+    """Start from one-entry buckets: the sweep reports overflow, the caller doubles them
+    and reruns until they fit, with the same result (the power sweep's per-vertex records,
+    left dirty by each aborted run, are filled again)."""
     free = np.ones((60, 70), bool)
     free[20:45, 30:34] = False
     s = GridSpace.plane(free, cell_size=1.0 / 60)
@@ -411,12 +412,8 @@ def test_sweeps_grow_their_work_arrays_and_give_the_same_answer(offsets):
     sc = small._scratch
     sc["bcap"] = 1
     sc["bq"] = np.empty((sc["bq"].shape[0], 1), dtype=np.int32)
-    for key in ("ld", "li", "la", "fstack"):
-        sc[key] = sc[key][:4].copy()
     t = geodesic_voronoi(small, sites, offsets)
     assert sc["bq"].shape[1] > 1
-    if offsets is not None:
-        assert sc["ld"].shape[0] > 4
     np.testing.assert_array_equal(t.owner, ref.owner)
     np.testing.assert_array_equal(t.distance, ref.distance)
     np.testing.assert_array_equal(t.direction, ref.direction)

@@ -29,12 +29,25 @@ Why the pieces are as they are
   edge adds at least ``W``), so buckets may be emptied in any order and distances are
   exact.  ``B = floor(max_edge / W) + 2`` circular buckets suffice because a relaxation
   moves a label at most ``max_edge`` ahead.  Each bucket is a plain array of entries read
-  front to back (no linked list: no dependent loads); buckets and the label pool grow on
-  demand (the kernel reports overflow and the caller retries with more room).
+  front to back (no linked list: no dependent loads); buckets grow on demand (the kernel
+  reports overflow and the caller retries with more room).
 * **Exact power cells.**  Robot ``k`` owns vertex ``q`` if it minimises
   ``d_k(q)^2 + c_k`` (ties: lowest ``k``).  A single label per vertex keyed on that power
   is wrong (a cell can swallow its neighbours' sites); so labels are per (vertex, robot)
-  and keyed on the distance ``d``.  A label ``(v, k, d)`` is *dominated* by a label
+  and keyed on the distance ``d``: one slot per (vertex, robot) holds that robot's shortest
+  label there (``kd[k, v]``: its distance, negative once popped; ``kc``: its first-edge
+  code; ``ka``: its accumulators), and a bucket entry is the slot's number ``v << s | k``.
+  An entry left behind by a shorter label of the same slot finds the slot popped and is
+  skipped.  The slots are robot-major (``kd[k]`` is one robot's row over the grid): a
+  cell's labels lie side by side, as the equal-offset sweep's do.  (A pool of label
+  records, allocated and recycled per push, cost 1.8x the equal-offset sweep for about one
+  label per vertex on the office map; vertex-major slots 1.6x; robot-major slots 1.5x.
+  Office power cells with the gradient, old and new alternating: 4.43-4.61 -> 3.65-3.83
+  ms, first edges 4.1-4.2 -> 3.2.)  Within a bucket, a label is now expanded where its
+  first entry comes up rather than its last, so ties within the sweep's tolerance may go
+  the other way: bit for bit the same on 91 of 96 random cases (planes, 16 neighbours,
+  views, sphere), the others on a small torus (distances within 1e-15; first edges at
+  exact ties between the two ways round).  The office scenarios' episodes are unchanged.  A label ``(v, k, d)`` is *dominated* by a label
   ``(v, j, d_j)`` with ``d_j <= d`` and ``d_j^2 + c_j <= d^2 + c_k`` (ties to the lower
   index): extending both by any path of length ``L >= 0`` keeps the order, so ``k`` can
   own nothing through ``v``.  Only dominated labels are dropped; everything else is
@@ -43,19 +56,18 @@ Why the pieces are as they are
   robot (metric-unit first-edge vectors at the robot).  With ``average=True``, the
   direction is the path-count-weighted mean over *all* shortest paths: counts and summed
   directions are accumulated along tight edges (``|d_u + w_uv - d_v| <= tol d_v``) into the
-  vertex's tentative label (equal offsets) or into the live label of that robot at the
-  vertex (power cells: ``kl[v, k]``, beside the shortest distance ``kd[v, k]`` that robot
-  has pushed there, one label per (vertex, robot) and distance); all tight predecessors
-  are settled in earlier buckets, so the sum is complete when the label pops.  Counts are kept as mantissa and power-of-two
-  exponent, so they neither overflow nor underflow on large grids.
+  vertex's tentative label (equal offsets) or into that robot's slot at the vertex (power
+  cells); all tight predecessors are settled in earlier buckets, so the sum is complete
+  when the label pops.  Counts are kept as mantissa and power-of-two exponent, so they
+  neither overflow nor underflow on large grids.
 * **Records left clean** (power cells).  The per-vertex records (``vs``, ``kd``: 64 bytes a
   vertex with 4 robots) are put back to their initial state by the output pass, which reads
   them anyway, for the vertices a label reached; the next sweep fills them only when they
   are dirty (the first sweep, an overflow, more robots than were reset).  Filling them
-  first was a separate pass over 6 MB on the office map: the office power sweep 4.37 ->
-  4.07 ms alone, 4.45 -> 4.31 ms with the gradient (three runs each, alternating).  The
-  equal-offset sweep's ``vd`` (8 bytes a vertex) is still filled first: resetting it in its
-  output pass measured 2-3 % slower.
+  first was a separate pass over 6 MB on the office map (office power cells 4.45 -> 4.31
+  ms with the gradient, with the label pool of the time).  The equal-offset sweep's ``vd``
+  (8 bytes a vertex) is still filled first: resetting it in its output pass measured 2-3 %
+  slower.
 * **Early stop** (equal offsets).  Buckets come up in order of distance, so the sweep may
   end once the next bucket starts beyond a ``cutoff``: every vertex nearer than that
   bucket's start is settled exactly, the rest stay unsettled.  Flagged ``stop`` vertices
@@ -79,14 +91,11 @@ _TWO64 = 18446744073709551616.0  # 2**64
 # per-vertex record of the power sweep, 32 bytes (what a relaxation reads of its target):
 # settled owner's distance, pending label's distance, owner, pending robot.  Path-average
 # accumulators: count, summed direction (x, y), count exponent -- per vertex in the
-# equal-offset sweep's ``av``, per label in the power sweep's ``la`` (the same layout).
+# equal-offset sweep's ``av``, per (vertex, robot) slot in the power sweep's ``ka`` (the
+# same layout).  A first-edge code indexes ``dirs``: ``s * (K + 1) + j`` for slot j out of
+# seed s, then ``S * (K + 1) + s`` for seed s itself (a root label).
 _OD, _SD, _OW, _SK = 0, 1, 2, 3
 _AC, _AX, _AY, _AE = 0, 1, 2, 3
-# label record: ld distance; li vertex, robot, first-edge code; la count, direction, exponent.
-# The first-edge code indexes ``dirs``: ``s * (K + 1) + j`` for slot j out of seed s, then
-# ``S * (K + 1) + s`` for seed s itself (a root label).
-_LV, _LK, _LF = 0, 1, 2
-_LC, _LX, _LY, _LE = 0, 1, 2, 3  # columns of ``la``: the layout ``_accumulate`` adds to
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -148,20 +157,20 @@ def power_voronoi_sweep(
     seed_d,  # (S,) float64 initial distance
     dirs,  # (S * (K + 1) + S, 2) float64 first-edge directions, then seed directions
     offsets,  # (n,) float64 power offsets c_k
-    average,  # bool: path-count-averaged directions
     width,  # float64 bucket width (<= min edge cost)
     nbuckets,  # int64, a power of two
     pidx,  # (N,) int64 padded index of each vertex (output order)
     vs,  # scratch (Np, 4) float64 per-vertex records
-    kl,  # scratch (Np, >= n) int32 live label of each robot at each vertex (the one kd records)
     pdir,  # scratch (Np, 2) float64
-    ld,  # scratch (capacity,) float64 label distance
-    li,  # scratch (capacity, 3) int32 label vertex, robot, first-edge code
-    la,  # scratch (capacity, 4) float64 label path count, exponent, direction (averaging)
-    fstack,  # scratch (capacity,) int32 free labels
-    bq,  # scratch (nbuckets, bucket capacity) int32 labels in each bucket
+    bq,  # scratch (nbuckets, bucket capacity) int32 label slots (v << shift | k) in each bucket
     bn,  # scratch (nbuckets,) int64 bucket lengths
-    kd,  # scratch (Np, >= n) float64 shortest label of each robot pushed at each vertex
+    kd,  # scratch (M, Np) float64, M a power of two >= n: robot k's label at each vertex
+    # (robot-major: a cell's labels lie side by side): inf none, its distance d >= 0
+    # (queued), -d - 1 (popped)
+    kc,  # scratch (M, Np) int32 that label's first-edge code
+    ka,  # scratch (M * Np, 4) float64 that label's path count, direction x, y, count
+    # exponent (row k * Np + v, the layout ``_accumulate`` adds to); None for first edges
+    # (numba prunes the averaging)
     clean,  # in/out (1,) int64: how many columns of ``kd`` (and ``vs``, where > 0) are in
     # their initial state at every vertex; the sweep leaves them so when it completes
     site_metric,  # (n, 2, 2) float64 metric at each robot
@@ -170,12 +179,11 @@ def power_voronoi_sweep(
     direction,  # out (N, 2) float64 unit in the owner's metric (zero where undefined)
     coherence,  # out (N,) float64 length of the averaged metric-unit vector
 ):
-    """Run the sweep; return the number of labels popped, -1 if a bucket overflowed or
-    -2 if the label pool did (the caller grows it and retries)."""
+    """Run the sweep; return the number of labels that propagated, or -1 if a bucket
+    overflowed (the caller grows the buckets and retries)."""
     n_k = poff.shape[0]
     n_slots = n_k + 1  # first-edge codes always reserve the extra slot
     n_loop = n_k + 1 if xdst.shape[0] > 1 else n_k
-    capacity = ld.shape[0]
     bcap = bq.shape[1]
     n_seed = seed_v.shape[0]
     root0 = n_seed * n_slots
@@ -183,6 +191,11 @@ def power_voronoi_sweep(
     inv_w = 1.0 / width
     mask = nbuckets - 1
     n_rob = offsets.shape[0]
+    n_pad = np.uint64(kd.shape[1])
+    kmask = np.int64(kd.shape[0] - 1)
+    shift = np.int64(0)
+    while (np.int64(1) << shift) < kd.shape[0]:
+        shift += 1
     was_clean = clean[0]
     clean[0] = 0  # an early return (overflow) leaves the records dirty
     if was_clean < n_rob:
@@ -193,23 +206,21 @@ def power_voronoi_sweep(
             vs[v, _SK] = -1.0
             vs[v, _OW] = -1.0
             for r in range(n_rob):
-                kd[v, r] = np.inf
+                kd[r, v] = np.inf
         was_clean = n_rob
     bn[:] = 0
-    top = 0
-    nfree = 0
     live = 0
     cur = np.int64(1) << 62
 
     # ---- seeds (not hot): the same push rule as the relaxation below
     for s in range(seed_v.shape[0]):
         w = seed_v[s]
-        kf = np.float64(seed_k[s])
+        ks = seed_k[s]
+        kf = np.float64(ks)
         nd = seed_d[s]
-        npw = nd * nd + offsets[seed_k[s]]
-        if nd >= kd[w, seed_k[s]]:
+        npw = nd * nd + offsets[ks]
+        if nd >= kd[ks, w]:
             continue  # robot already seeded here no farther
-        kd[w, seed_k[s]] = nd
         sk = vs[w, _SK]
         replace = True
         if sk >= 0:
@@ -218,28 +229,22 @@ def power_voronoi_sweep(
             if sd <= nd and (sp < npw or (sp == npw and sk <= kf)):
                 continue
             replace = nd <= sd and (npw < sp or (npw == sp and kf < sk))
-        if top == capacity:
-            return -2
-        node = top
-        top += 1
-        ld[node] = nd
-        li[node, _LV] = w
-        li[node, _LK] = seed_k[s]
-        li[node, _LF] = root0 + s
-        la[node, _LC] = 1.0
-        la[node, _LE] = 0.0
-        la[node, _LX] = dirs[root0 + s, 0]
-        la[node, _LY] = dirs[root0 + s, 1]
+        kd[ks, w] = nd
+        kc[ks, w] = root0 + s
+        if ka is not None:
+            ka[ks * np.int64(n_pad) + w, _AC] = 1.0
+            ka[ks * np.int64(n_pad) + w, _AX] = dirs[root0 + s, 0]
+            ka[ks * np.int64(n_pad) + w, _AY] = dirs[root0 + s, 1]
+            ka[ks * np.int64(n_pad) + w, _AE] = 0.0
         b = np.int64(nd * inv_w)
         if b < cur:
             cur = b
         pos = b & mask
         if bn[pos] == bcap:
             return -1
-        bq[pos, bn[pos]] = node
+        bq[pos, bn[pos]] = (w << shift) | ks
         bn[pos] += 1
         live += 1
-        kl[w, seed_k[s]] = node
         if replace:
             vs[w, _SK] = kf
             vs[w, _SD] = nd
@@ -254,23 +259,22 @@ def power_voronoi_sweep(
         bn[pos] = 0  # relaxations land in later buckets: this one is not appended to
         live -= cnt
         for t in range(cnt):
-            node = np.uint64(bq[pos, t])
-            d = ld[node]
-            vi = np.int64(li[node, _LV])
-            v = np.uint64(vi)
-            k = np.uint64(li[node, _LK])
+            slot = np.int64(bq[pos, t])
+            vi = slot >> shift
+            v = np.uint64(vi)  # unsigned indices: numba emits no negative-index wraparound
+            k = np.uint64(slot & kmask)
+            kb = k * n_pad  # robot k's first row in ``ka``
+            d = kd[k, v]
+            if d < 0.0:
+                continue  # popped already (an entry left behind by a shorter label)
+            kd[k, v] = -d - 1.0
             kf = np.float64(k)
-            code = np.int64(li[node, _LF])
+            code = np.int64(kc[k, v])
             root = code - root0
-            # recycle the label now: nothing is allocated before its ``la`` row is read
-            fstack[nfree] = node
-            nfree += 1
             ck = offsets[k]
             p = d * d + ck
             # a label the vertex's pending label dominates propagates nothing: the pending
             # one (queued, or already propagated) covers everything it could reach
-            if kd[v, k] < d - tol * d:
-                continue  # superseded by a shorter label of the same robot
             sk = vs[v, _SK]
             if sk == kf:
                 pass
@@ -280,11 +284,11 @@ def power_voronoi_sweep(
                 if sd <= d and (sp < p or (sp == p and sk < kf)):
                     continue
             pops += 1
-            if average:  # every tight path of this robot has been added to its label
-                c = la[node, _LC]
-                e = la[node, _LE]
-                sx = la[node, _LX]
-                sy = la[node, _LY]
+            if ka is not None:  # every tight path of this robot has been added to its label
+                c = ka[kb + v, _AC]
+                e = ka[kb + v, _AE]
+                sx = ka[kb + v, _AX]
+                sy = ka[kb + v, _AY]
             else:
                 c = 1.0
                 e = 0.0
@@ -304,7 +308,7 @@ def power_voronoi_sweep(
                 vs[v, _OD] = d
                 pdir[v, 0] = sx / c
                 pdir[v, 1] = sy / c
-            if average and c >= _TWO64:
+            if ka is not None and c >= _TWO64:
                 c *= 1.0 / _TWO64
                 sx *= 1.0 / _TWO64
                 sy *= 1.0 / _TWO64
@@ -353,19 +357,6 @@ def power_voronoi_sweep(
                         nd = d + xcost[v] * math.sqrt(0.5 * zs)
                     else:
                         nd = d + xcost[v]
-                if root >= 0:  # the first edge out of a seed
-                    ccode = root * n_slots + j
-                    cc = 1.0
-                    ce = 0.0
-                    csx = dirs[ccode, 0]
-                    csy = dirs[ccode, 1]
-                else:
-                    ccode = code
-                    cc = c
-                    ce = e
-                    csx = sx
-                    csy = sy
-                replace = True
                 ow = vs[w, _OW]
                 if ow >= 0:
                     wd = vs[w, _OD]
@@ -376,17 +367,23 @@ def power_voronoi_sweep(
                         npw = nd * nd + ck
                         if op < npw or (op == npw and ow <= kf):
                             continue
-                sk = vs[w, _SK]
-                # one label per (vertex, robot) and distance: a robot's label no shorter
-                # than one of its own already pushed at w propagates nothing new (without
-                # this, a robot that is neither w's owner nor its pending label would
-                # push one label per path: billions where offsets are large against d)
-                if nd >= kd[w, k] - tol * nd:
-                    # a tie: one more shortest path to this robot's live label at w (still
-                    # queued: every tight predecessor lies in an earlier bucket)
-                    if average and abs(nd - kd[w, k]) <= tol * nd:
-                        _accumulate(la, np.uint64(kl[w, k]), 0, cc, ce, csx, csy)
+                # one label per (vertex, robot): a robot's label no shorter than its own
+                # label at w (queued, or popped: then negative) propagates nothing new
+                # (without this, a robot that is neither w's owner nor its pending label
+                # would push one label per path: billions where offsets are large against d)
+                kw = kd[k, w]
+                if nd >= kw - tol * nd:
+                    # a tie: one more shortest path to this robot's queued label at w
+                    # (every tight predecessor lies in an earlier bucket)
+                    if ka is not None and abs(nd - kw) <= tol * nd:
+                        if root >= 0:
+                            _accumulate(ka, kb + w, 0, 1.0, 0.0, dirs[root * n_slots + j, 0],
+                                        dirs[root * n_slots + j, 1])
+                        else:
+                            _accumulate(ka, kb + w, 0, c, e, sx, sy)
                     continue
+                replace = True
+                sk = vs[w, _SK]
                 if sk == kf:
                     pass
                 elif sk >= 0:
@@ -396,29 +393,26 @@ def power_voronoi_sweep(
                     if sd <= nd and (sp < npw or (sp == npw and sk <= kf)):
                         continue
                     replace = nd <= sd and (npw < sp or (npw == sp and kf < sk))
-                if nfree > 0:
-                    nfree -= 1
-                    nn = np.uint64(fstack[nfree])
+                kd[k, w] = nd
+                if root >= 0:  # the first edge out of a seed
+                    ccode = root * n_slots + j
+                    kc[k, w] = ccode
+                    if ka is not None:
+                        ka[kb + w, _AC] = 1.0
+                        ka[kb + w, _AX] = dirs[ccode, 0]
+                        ka[kb + w, _AY] = dirs[ccode, 1]
+                        ka[kb + w, _AE] = 0.0
                 else:
-                    if top == capacity:
-                        return -2
-                    nn = np.uint64(top)
-                    top += 1
-                ld[nn] = nd
-                kd[w, k] = nd
-                kl[w, k] = nn
-                li[nn, _LV] = w
-                li[nn, _LK] = k
-                li[nn, _LF] = ccode
-                if average:
-                    la[nn, _LC] = cc
-                    la[nn, _LE] = ce
-                    la[nn, _LX] = csx
-                    la[nn, _LY] = csy
+                    kc[k, w] = code
+                    if ka is not None:
+                        ka[kb + w, _AC] = c
+                        ka[kb + w, _AX] = sx
+                        ka[kb + w, _AY] = sy
+                        ka[kb + w, _AE] = e
                 bpos = np.uint64(np.int64(nd * inv_w) & mask)
                 if bn[bpos] == bcap:
                     return -1
-                bq[bpos, bn[bpos]] = nn
+                bq[bpos, bn[bpos]] = (np.int64(w) << shift) | np.int64(k)
                 bn[bpos] += 1
                 live += 1
                 if replace:
@@ -444,7 +438,7 @@ def power_voronoi_sweep(
             vs[v, _SK] = -1.0
             vs[v, _OW] = -1.0
             for r in range(n_rob):
-                kd[v, r] = np.inf
+                kd[r, v] = np.inf
     clean[0] = was_clean
     return pops
 

@@ -206,13 +206,10 @@ def _scratch(space: GridSpace, nbuckets: int) -> dict:
     sc = space._scratch
     if not sc:
         n_pad = space._n_pad
-        cap = 2 * space.n_vertices + 64
         sc.update(
             vs=np.empty((n_pad, 4)), pdir=np.empty((n_pad, 2)),
             vd=np.empty(n_pad), vk=np.empty(n_pad, dtype=np.int32), vf=np.empty(n_pad, dtype=np.int32),
-            av=np.empty((n_pad, 4)),
-            ld=np.empty(cap), li=np.empty((cap, 3), dtype=np.int32), la=np.empty((cap, 4)),
-            fstack=np.empty(cap, dtype=np.int32), bq=np.empty((0, 0), dtype=np.int32),
+            av=np.empty((n_pad, 4)), bq=np.empty((0, 0), dtype=np.int32),
             bn=np.empty(0, dtype=np.int64), bcap=0,
         )
     if sc["bq"].shape[0] < nbuckets or sc["bq"].shape[1] < sc["bcap"]:
@@ -227,28 +224,31 @@ def _scratch(space: GridSpace, nbuckets: int) -> dict:
     return sc
 
 
-def _robot_scratch(space: GridSpace, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Per-(vertex, robot) records of the power sweep, ``(Np, >= n)`` each, growing: the
-    shortest label each robot pushed at each vertex, and that label's index."""
+def _robot_scratch(space: GridSpace, n: int, average: bool):
+    """Per-(vertex, robot) label slots of the power sweep, ``(M, Np)`` with ``M`` a power of
+    two >= n (robot-major), growing: each robot's label distance, first-edge code and (path averages)
+    accumulators at each vertex, and how many columns are in their initial state."""
     sc = space._scratch
     kd = sc.get("kd")
-    if kd is None or kd.shape[1] < n:
-        sc["kd"] = np.empty((space._n_pad, max(n, 4)))
-        sc["kl"] = np.empty((space._n_pad, max(n, 4)), dtype=np.int32)
+    if kd is None or kd.shape[0] < n:
+        m = 1 << max(2, int(np.ceil(np.log2(n))))
+        if space._n_pad * m >= 2**31:
+            raise ValueError(f"{n} robots on {space._n_pad} padded cells need more label slots "
+                             "than the sweep's 32-bit bucket entries address")
+        sc["kd"] = np.empty((m, space._n_pad))
+        sc["kc"] = np.empty((m, space._n_pad), dtype=np.int32)
+        sc.pop("ka", None)
         sc["clean"] = np.zeros(1, dtype=np.int64)  # the sweep initialises them first
-    return sc["kd"], sc["kl"], sc["clean"]
+    if average and "ka" not in sc:
+        sc["ka"] = np.empty((sc["kd"].shape[0] * space._n_pad, 4))
+    return sc["kd"], sc["kc"], sc["ka"] if average else None, sc["clean"]
 
 
-def _grow(space: GridSpace, code: int) -> None:
-    """Make room after a sweep reported overflow: -1 buckets, -2 the label pool."""
+def _grow(space: GridSpace) -> None:
+    """Make room after a sweep reported a full bucket (-1): twice the bucket capacity."""
     sc = space._scratch
-    if code == -1:
-        sc["bcap"] = 2 * sc["bq"].shape[1]
-        sc["bq"] = np.empty((sc["bq"].shape[0], sc["bcap"]), dtype=np.int32)
-    else:
-        cap = 2 * sc["ld"].shape[0]
-        sc.update(ld=np.empty(cap), li=np.empty((cap, 3), dtype=np.int32), la=np.empty((cap, 4)),
-                  fstack=np.empty(cap, dtype=np.int32))
+    sc["bcap"] = 2 * sc["bq"].shape[1]
+    sc["bq"] = np.empty((sc["bq"].shape[0], sc["bcap"]), dtype=np.int32)
 
 
 def geodesic_voronoi(
@@ -352,17 +352,15 @@ def geodesic_voronoi(
                 scratch["bn"], g_site, owner, dist, direc, coherence,
             )
         else:
-            kd, kl, clean = _robot_scratch(space, n)
+            kd, kc, ka, clean = _robot_scratch(space, n, average)
             pops = power_voronoi_sweep(
-                *layout, space._pidx[sv], sk, sd, dirs, c, average, width, nbuckets,
-                space._pidx, scratch["vs"], kl, scratch["pdir"], scratch["ld"], scratch["li"],
-                scratch["la"], scratch["fstack"], scratch["bq"], scratch["bn"], kd,
-                clean, g_site, owner,
-                dist, direc, coherence,
+                *layout, space._pidx[sv], sk, sd, dirs, c, width, nbuckets,
+                space._pidx, scratch["vs"], scratch["pdir"], scratch["bq"], scratch["bn"], kd, kc, ka,
+                clean, g_site, owner, dist, direc, coherence,
             )
         if pops >= 0:
             break
-        _grow(space, pops)
+        _grow(space)
         scratch = _scratch(space, nbuckets)
     return Tessellation(
         owner=owner, distance=dist, direction=direc, coherence=coherence, sites=p,
