@@ -226,8 +226,12 @@ def _scratch(space: GridSpace, nbuckets: int) -> dict:
 
 def _robot_scratch(space: GridSpace, n: int, average: bool):
     """Per-(vertex, robot) label slots of the power sweep, ``(M, Np)`` with ``M`` a power of
-    two >= n (robot-major), growing: each robot's label distance, first-edge code and (path averages)
-    accumulators at each vertex, and how many columns are in their initial state."""
+    two >= n (robot-major), growing: each robot's label distance, first-edge code and (path
+    averages) accumulators at each vertex, and how many rows are in their initial state.
+
+    44 bytes per slot of address space (``M * Np`` slots: 17 MB for the office map's 4
+    robots, 270 MB for 64); the distances are touched in full, the accumulators only where a
+    robot's labels go (about one slot per vertex), so most of their pages stay untouched."""
     sc = space._scratch
     kd = sc.get("kd")
     if kd is None or kd.shape[0] < n:
