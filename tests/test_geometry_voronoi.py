@@ -451,6 +451,23 @@ def test_power_sweeps_in_a_row_match_fresh_spaces():
             np.testing.assert_array_equal(getattr(t, field), getattr(ref, field), err_msg=f"{n} {kind} {field}")
 
 
+def test_power_sweep_refuses_more_label_slots_than_its_bucket_entries_address():
+    """A bucket entry is a 32-bit slot number ``v << s | k``: a grid and team too large for
+    it is a clear error before anything is allocated (2**28 padded cells: 4 robots fit, 5
+    need 8 slots a vertex)."""
+    from types import SimpleNamespace
+
+    from coverage_env.geometry.voronoi import _robot_scratch
+
+    big = SimpleNamespace(_scratch={}, _n_pad=2**28 + 1)
+    with pytest.raises(ValueError, match="32-bit"):
+        _robot_scratch(big, 5, True)
+    assert big._scratch == {}
+    small = SimpleNamespace(_scratch={}, _n_pad=1000)
+    kd, kc, ka, clean = _robot_scratch(small, 5, True)
+    assert kd.shape == kc.shape == (8, 1000) and ka.shape == (8000, 4) and clean[0] == 0
+
+
 # ---------------------------------------------------------------- input validation
 @pytest.mark.parametrize(
     "sites, offsets, message",
