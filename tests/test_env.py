@@ -289,6 +289,31 @@ def test_rollout_writes_video_picture_and_summary(tmp_path):
         main(["--scenario", "l_shape_coverage", "--out", str(tmp_path / "l_shape_coverage_seed0.json")])
 
 
+def test_geometry_benchmark_captures_the_view_the_env_sweeps():
+    """``bench geometry`` times sweeps on the view the env tessellates after some steps of
+    ``office_exploration``: eq. 10's weight of that step's belief, its blocked cells and
+    the robots' positions, on the planning grid."""
+    from coverage_env.bench.geometry import captured_view
+    from coverage_env.policies import GeodesicLloydPolicy
+
+    zeta, blocked, sites = captured_view(5)
+    env = coverage_env.parallel_env("office_exploration", max_cycles=6)
+    policy = GeodesicLloydPolicy(env)
+    obs, _ = env.reset(seed=0)
+    policy.reset()
+    for _ in range(5):
+        obs, *_ = env.step(policy(obs))
+    s = env.scenario
+    e = env.belief.entropy
+    assert zeta.shape == blocked.shape == env.grid.shape and sites.shape == (4, 2)
+    low = e < s.tau
+    assert 0 < low.sum() < low.size  # the robots have seen some cells after 5 steps
+    np.testing.assert_array_equal(zeta[low & (np.abs(e - s.tau) > 1e-6)], s.eps_zeta)
+    np.testing.assert_allclose(zeta[~low], e[~low], rtol=1e-6)  # from the float32 observations
+    assert not blocked[low & (env.belief.probability < 0.5)].any()
+    env.close()
+
+
 def test_env_benchmark_runs_and_reports_every_part():
     """``bench env``'s measurement runs on the real code path and reports each part, the
     sweep as a share of the tessellation (a smoke test: numbers are printed, not asserted)."""

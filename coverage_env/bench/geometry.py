@@ -14,7 +14,11 @@ Each case is timed with the paper's plain first edge, with path-averaged (unbias
 directions, and with exact power cells (distinct offsets), next to the scipy route:
 ``scipy.sparse.csgraph.dijkstra(min_only=True, return_predecessors=True)`` on the same graph,
 first steps found from the predecessors by pointer jumping, gradient by ``np.bincount``.
-Then how the time grows with the grid (50^2 to 1024^2) and the team (2 to 64 robots).
+Then the exploration step (a reweighted view, its sweep and gradient, against the
+unweighted call); what in a weight costs the sweep (its values or its irregularity: the
+synthetic band drawn several ways, and the view the env tessellates after 100 steps of
+``office_exploration`` with its weight replaced by uniform and stepped ones); and how the
+time grows with the grid (50^2 to 1024^2) and the team (2 to 64 robots).
 """
 
 from __future__ import annotations
@@ -170,6 +174,7 @@ def main(argv: list[str] | None = None) -> None:
         print(f"  {name:<40} {fe:>10.2f} {av:>9.2f} {pw:>8.2f} {ref:>8.2f} {ref / default:>6.1f}")
     print("  (ratio: scipy route / ours with the space's default directions)")
     _reweighted(args.repeat)
+    _weight_structure(max(10, args.repeat // 2))
     _scaling(max(5, args.repeat // 3), args.quick)
 
 
@@ -220,6 +225,76 @@ def _reweighted(repeat: int) -> None:
     print(f"  view + tessellation + gradient (94,572)    {weighted:8.2f} ms  = {weighted / unweighted:.2f}x (budget 1.3x)")
     print(f"  the same on the 86,746 free cells only     {same:8.2f} ms  = {same / unweighted:.2f}x (the weight's own cost)")
     print(f"  the same with power cells (radii 2.5-5 m)  {power:8.2f} ms")
+
+
+def captured_view(steps: int = 100, seed: int = 0):
+    """The exploration view the env tessellates after ``steps`` control steps of
+    ``office_exploration`` under the reference policy: ``(zeta, blocked, sites)`` on the
+    284 x 333 grid (the lidar's fans make the explored boundary irregular)."""
+    import coverage_env
+    from coverage_env.policies import GeodesicLloydPolicy
+
+    env = coverage_env.parallel_env("office_exploration", max_cycles=steps + 1)
+    policy = GeodesicLloydPolicy(env)
+    obs, _ = env.reset(seed=seed)
+    policy.reset()
+    for _ in range(steps):
+        obs, *_ = env.step(policy(obs))
+    policy(obs)  # this step's geometry: the one the env computed (the planner's cache)
+    g = policy.last_geometry
+    shape = env.grid.shape
+    out = g.space.zeta.reshape(shape).copy(), g.space.blocked.reshape(shape).copy(), g.positions.copy()
+    env.close()
+    return out
+
+
+def _weight_structure(repeat: int) -> None:
+    """What in a weight costs the sweep: its values or its irregularity (the sweep alone,
+    path-averaged; the same graph in each row of a table)."""
+    from coverage_env.maps import load_map
+
+    office = load_map("office")
+    base = GridSpace.plane(np.ones(office.shape, bool), office.resolution)
+    _, _, zeta, blocked, sites = mid_exploration()
+    x = base.coords[:, 0].reshape(base.shape)
+    mid = float(np.median(x))
+    band = np.abs(x - mid) < 0.5
+    rng = np.random.default_rng(1)
+
+    def with_band(values):
+        z = zeta.copy()
+        z[band] = values
+        return z
+
+    def sweep(z, b, s):
+        view = base.reweighted(z, b)
+        return time_call(lambda: geodesic_voronoi(view, s), repeat)
+
+    levels = np.array([0.15, 0.3, 0.45, 0.6])
+    rows = [
+        ("no band (two levels)", np.where(x < mid - 0.5, 0.01, np.log(2))),
+        ("band: a constant 0.4", with_band(0.4)),
+        ("band: a smooth ramp 0.1 -> ln 2", with_band(np.interp(x[band], [mid - 0.5, mid + 0.5], [0.1, np.log(2)]))),
+        ("band: four levels drawn per cell", with_band(levels[rng.integers(0, 4, int(band.sum()))])),
+        ("band: uniform per cell (the bench's)", zeta),
+    ]
+    w = 50
+    print("\nwhat in the weight costs the sweep (the sweep alone, path-averaged):")
+    print("  forming edge costs from weights: the 284 x 333 plane, the sites above")
+    print(f"    {'the plain plane':<{w}} {time_call(lambda: geodesic_voronoi(base, sites), repeat):6.2f} ms")
+    print(f"    {'its view, zeta = 1, nothing blocked (same costs)':<{w}} "
+          f"{sweep(np.ones(base.shape), np.zeros(base.shape, bool), sites):6.2f} ms")
+    print("  the mid-exploration view above, its partly observed band (1 m, 7 % of the cells) as:")
+    for name, z in rows:
+        print(f"    {name:<{w}} {sweep(z, blocked, sites):6.2f} ms")
+    z, b, s = captured_view(100)
+    explored = z <= 1.0000001e-2
+    print(f"  the env's view after 100 steps of office_exploration ({100 * explored.mean():.0f} % explored), its weight as:")
+    for name, zz in (("uniform 1", np.ones(z.shape)), ("uniform ln 2", np.full(z.shape, np.log(2))),
+                     ("twofold step explored / unexplored", np.where(explored, 0.25, 1.0)),
+                     ("tenfold step (eps_zeta / ln 2)", np.where(explored, 0.01, np.log(2))),
+                     ("eq. 10's weight (what the env sweeps)", z)):
+        print(f"    {name:<{w}} {sweep(zz, b, s):6.2f} ms")
 
 
 if __name__ == "__main__":
