@@ -822,7 +822,7 @@ def _report_lines(key: str, r: dict) -> list[str]:
             f"  H {r['H_start']:.2f} -> {r['H_final']:.2f} in {r['iterations']} iterations ({r['reason']}); "
             f"robots in free space: {r['all_in_free_space']}",
             f"  Euler characteristic per cell {r['euler_characteristic']} (tried {seeds}); "
-            + (f"not simply connected: "
+            + ("not simply connected: "
                + ", ".join(f"cell {k + 1} ({r['not_simply_connected_kind'][k]})" for k in odd)
                if odd else "every cell is simply connected"),
         ]

@@ -42,7 +42,7 @@ import numpy as np
 from numba import njit
 
 from ..maps import OccupancyMap
-from .robot import RobotConfig, robot_body_radius, wheel_speeds
+from .robot import RobotConfig, robot_body_radius
 from .scene import BASE_Z, GROUP_ROBOT, GROUP_WALLS, Scene, SceneConfig, build_scene, yaw_quat
 from .spawn import spawn_poses
 from .walls import wall_boxes
