@@ -287,12 +287,14 @@ def _weight_structure(repeat: int) -> None:
     print("  the mid-exploration view above, its partly observed band (1 m, 7 % of the cells) as:")
     for name, z in rows:
         print(f"    {name:<{w}} {sweep(z, blocked, sites):6.2f} ms")
+    from coverage_env.exploration import EPS_ZETA
+
     z, b, s = captured_view(100)
-    explored = z <= 1.0000001e-2
+    explored = z == EPS_ZETA  # eq. 10's weight of explored cells, exactly
     print(f"  the env's view after 100 steps of office_exploration ({100 * explored.mean():.0f} % explored), its weight as:")
     for name, zz in (("uniform 1", np.ones(z.shape)), ("uniform ln 2", np.full(z.shape, np.log(2))),
                      ("twofold step explored / unexplored", np.where(explored, 0.25, 1.0)),
-                     ("tenfold step (eps_zeta / ln 2)", np.where(explored, 0.01, np.log(2))),
+                     ("tenfold step (eps_zeta / ln 2)", np.where(explored, EPS_ZETA, np.log(2))),
                      ("eq. 10's weight (what the env sweeps)", z)):
         print(f"    {name:<{w}} {sweep(zz, b, s):6.2f} ms")
 

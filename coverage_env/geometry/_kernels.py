@@ -7,9 +7,10 @@ and :func:`cell_sums`, the per-cell integrals of the coverage functional; and th
 helpers of planes and their views, which would otherwise be a few dozen small numpy calls
 (:func:`plane_seeds`, :func:`cells_of`, :func:`zeta_points`, :func:`first_duplicate`, and
 the view's :func:`fill_weights`); ``cells_of`` and ``zeta_points`` serve every chart (the
-caller wraps the points first), ``plane_seeds`` planes and their views.  The two sweeps repeat the shape of their bucket loop and
-relaxation on purpose: each is specialised to its own per-vertex layout, and a shared
-helper taking arrays in the hot loop costs numba its reference counting there.
+caller wraps the points first), ``plane_seeds`` planes and their views.  The two sweeps
+repeat the shape of their bucket loop and relaxation on purpose: each is specialised to its
+own per-vertex layout, and a shared helper taking arrays in the hot loop costs numba its
+reference counting there.
 
 Why the pieces are as they are
 ------------------------------
@@ -43,15 +44,16 @@ Why the pieces are as they are
   records, allocated and recycled per push, cost 1.8x the equal-offset sweep for about one
   label per vertex on the office map; vertex-major slots 1.6x; robot-major slots 1.5x.
   Office power cells with the gradient, old and new alternating: 4.43-4.61 -> 3.65-3.83
-  ms, first edges 4.1-4.2 -> 3.2.)  Within a bucket, a label is now expanded where its
-  first entry comes up rather than its last, so ties within the sweep's tolerance may go
-  the other way: bit for bit the same on 91 of 96 random cases (planes, 16 neighbours,
-  views, sphere), the others on a small torus (distances within 1e-15; first edges at
-  exact ties between the two ways round).  The office scenarios' episodes are unchanged.  A label ``(v, k, d)`` is *dominated* by a label
-  ``(v, j, d_j)`` with ``d_j <= d`` and ``d_j^2 + c_j <= d^2 + c_k`` (ties to the lower
-  index): extending both by any path of length ``L >= 0`` keeps the order, so ``k`` can
-  own nothing through ``v``.  Only dominated labels are dropped; everything else is
-  propagated.  Without offsets this reduces to plain multi-source Dijkstra.
+  ms, first edges 4.1-4.2 -> 3.2.  Within a bucket the pool expanded a label where its
+  last entry came up, the slots where its first does, so ties within the sweep's tolerance
+  may go the other way: bit for bit the same on 91 of 96 random cases -- planes, 16
+  neighbours, views, sphere -- the others on a small torus, with distances within 1e-15
+  and first edges at exact ties between the two ways round; the office scenarios' episodes
+  are unchanged.)  A label ``(v, k, d)`` is *dominated* by a label ``(v, j, d_j)`` with
+  ``d_j <= d`` and ``d_j^2 + c_j <= d^2 + c_k`` (ties to the lower index): extending both
+  by any path of length ``L >= 0`` keeps the order, so ``k`` can own nothing through
+  ``v``.  Only dominated labels are dropped; everything else is propagated.  Without
+  offsets this reduces to plain multi-source Dijkstra.
 * **Directions.**  Each label carries the direction ``z`` in which its path leaves the
   robot (metric-unit first-edge vectors at the robot).  With ``average=True``, the
   direction is the path-count-weighted mean over *all* shortest paths: counts and summed
@@ -137,6 +139,18 @@ def _write_unit(site_metric, k, sx, sy, c, i, direction, coherence):
         direction[i, 1] = sy * inv
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _reset_records(vs, kd, v, n_rob):
+    """The power sweep's records of vertex ``v`` in their initial state: no owner, no
+    pending label, no label of robots ``0 .. n_rob - 1``."""
+    vs[v, _OD] = np.inf
+    vs[v, _SD] = np.inf
+    vs[v, _SK] = -1.0
+    vs[v, _OW] = -1.0
+    for r in range(n_rob):
+        kd[r, v] = np.inf
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def power_voronoi_sweep(
     remap,  # (Np,) int32 padded index -> padded index of the vertex there, -1 = none, where an
@@ -171,8 +185,8 @@ def power_voronoi_sweep(
     ka,  # scratch (M * Np, 4) float64 that label's path count, direction x, y, count
     # exponent (row k * Np + v, the layout ``_accumulate`` adds to); None for first edges
     # (numba prunes the averaging)
-    clean,  # in/out (1,) int64: how many columns of ``kd`` (and ``vs``, where > 0) are in
-    # their initial state at every vertex; the sweep leaves them so when it completes
+    clean,  # in/out (1,) int64: how many rows of ``kd`` (and ``vs``, where > 0) are in their
+    # initial state at every vertex; the sweep leaves them so when it completes
     site_metric,  # (n, 2, 2) float64 metric at each robot
     owner,  # out (N,) int32
     dist,  # out (N,) float64
@@ -200,13 +214,7 @@ def power_voronoi_sweep(
     clean[0] = 0  # an early return (overflow) leaves the records dirty
     if was_clean < n_rob:
         for i in range(pidx.shape[0]):
-            v = pidx[i]
-            vs[v, _OD] = np.inf
-            vs[v, _SD] = np.inf
-            vs[v, _SK] = -1.0
-            vs[v, _OW] = -1.0
-            for r in range(n_rob):
-                kd[r, v] = np.inf
+            _reset_records(vs, kd, pidx[i], n_rob)
         was_clean = n_rob
     bn[:] = 0
     live = 0
@@ -232,10 +240,11 @@ def power_voronoi_sweep(
         kd[ks, w] = nd
         kc[ks, w] = root0 + s
         if ka is not None:
-            ka[ks * np.int64(n_pad) + w, _AC] = 1.0
-            ka[ks * np.int64(n_pad) + w, _AX] = dirs[root0 + s, 0]
-            ka[ks * np.int64(n_pad) + w, _AY] = dirs[root0 + s, 1]
-            ka[ks * np.int64(n_pad) + w, _AE] = 0.0
+            row = ks * np.int64(n_pad) + w
+            ka[row, _AC] = 1.0
+            ka[row, _AX] = dirs[root0 + s, 0]
+            ka[row, _AY] = dirs[root0 + s, 1]
+            ka[row, _AE] = 0.0
         b = np.int64(nd * inv_w)
         if b < cur:
             cur = b
@@ -433,12 +442,7 @@ def power_voronoi_sweep(
         else:
             dist[i] = np.inf
         if vs[v, _SK] >= 0.0:  # a vertex no label reached is still in its initial state
-            vs[v, _OD] = np.inf
-            vs[v, _SD] = np.inf
-            vs[v, _SK] = -1.0
-            vs[v, _OW] = -1.0
-            for r in range(n_rob):
-                kd[r, v] = np.inf
+            _reset_records(vs, kd, v, n_rob)
     clean[0] = was_clean
     return pops
 
