@@ -124,7 +124,7 @@ def test_observed_maps_kept_at_changed_cells_equal_a_full_rebuild(office):
     b = office.belief
     fractions = []
     for _ in range(60):
-        full = explored_fraction(b.entropy, office.truth_free, office.scenario.tau)
+        full = explored_fraction(b.entropy, office.truth_observable, office.scenario.tau)
         assert infos["robot_0"]["explored_fraction"] == full
         fractions.append(full)
         obs, _, _, _, infos = office.step(_random_actions(office, rng))

@@ -46,8 +46,10 @@ Reward
     are negative in between.
 
 Infos (per agent; the same float keys at reset and at every step)
-    ``H``, ``H_k`` (this robot's cell term), ``explored_fraction`` (of the truly free,
-    reachable cells, entropy below ``tau``; 1 on coverage tasks), ``collisions`` (this robot
+    ``H``, ``H_k`` (this robot's cell term), ``explored_fraction`` (of the observable floor
+    cells, ``env.truth_observable``: the truly free cells a robot's lidar can cross from where
+    its body fits, :mod:`coverage_env.tasks.observable`; entropy below ``tau``; 1 on coverage
+    tasks), ``collisions`` (this robot
     touches a wall or a robot, 0/1), ``collisions_total``, ``reward_coverage``,
     ``reward_collision`` (the two terms of the reward), ``speed_ref`` (this robot's reference
     speed ``|u_k|``), ``rest_speed`` (the length of its mean over the rest window, less the
@@ -55,7 +57,7 @@ Infos (per agent; the same float keys at reset and at every step)
     after a physics blow-up, which ends the episode), ``step``.
 
 Episode end
-    Termination: exploration tasks when every reachable cell is explored (``explore_done``
+    Termination: exploration tasks when every observable cell is explored (``explore_done``
     of them, 0.999 by default: a few cells beside walls may be crossed by no ray); coverage tasks
     when the team is at rest: every ``rest_speed < rest_tol``, the mean taken over the last
     ``rest_steps`` steps, the push into a wall within ``rest_wall`` removed
@@ -99,6 +101,7 @@ from ..exploration import OccupancyBelief
 from ..maps import load_map
 from ..sim import MultiRobotSim, RobotConfig, SceneConfig, spawn_poses
 from ..tasks import Scenario, TeamGeometry, TeamPlanner, get_scenario
+from ..tasks.observable import ObservableCells
 from ..tasks.walls import RestMonitor
 
 __all__ = ["CoverageParallelEnv", "INFO_KEYS"]
@@ -187,7 +190,13 @@ class CoverageParallelEnv(ParallelEnv):
         # changed like the maps: the explored fraction is their count over the truth's
         self._explored_now = np.zeros(self.grid.shape[0] * self.grid.shape[1], bool)
         self._n_explored = 0
-        self._n_truth = int(self.truth_free.sum())
+        # the cells exploration is scored on: the floor a robot's lidar can cross from where
+        # its body fits (:mod:`coverage_env.tasks.observable`), set at each reset from the starts
+        self._observable = (ObservableCells(truth, self.grid.resolution, body_radius=self.body_radius,
+                                            sensor_range=float(self.radii.max()))
+                            if self.exploration else None)
+        self.truth_observable = truth
+        self._n_truth = int(truth.sum())
         self.geometry: TeamGeometry | None = None
 
     # ------------------------------------------------------------------ spaces
@@ -249,6 +258,10 @@ class CoverageParallelEnv(ParallelEnv):
                 raise ValueError(f"options['poses'] must have shape ({self.n}, 3) or ({self.n}, 2), "
                                  f"got {poses.shape}")
         self.sim.reset(poses)  # ValueError for a pose off the floor or overlapping robots
+        if self._observable is not None:
+            starts = self.grid.world_to_local(self.sim.poses()[:, :2])
+            self.truth_observable = self._observable(starts)
+            self._n_truth = int(np.count_nonzero(self.truth_observable))
         self.agents = list(self.possible_agents)
         self._t = 0
         self._failed = False
@@ -337,7 +350,7 @@ class CoverageParallelEnv(ParallelEnv):
         cells = slice(None) if full else self.belief.changed
         self._refresh_maps(cells)
         now = self.belief.entropy.ravel()[cells] < self.spec_.tau
-        now &= self.truth_free.ravel()[cells]
+        now &= self.truth_observable.ravel()[cells]
         self._n_explored += int(np.count_nonzero(now)) - int(np.count_nonzero(self._explored_now[cells]))
         self._explored_now[cells] = now
 
@@ -376,7 +389,7 @@ class CoverageParallelEnv(ParallelEnv):
         return self._n_explored / self._n_truth if self._n_truth else 0.0
 
     def explored_fraction(self) -> float:
-        """Fraction of the truly free, reachable planning cells explored so far."""
+        """Fraction of the observable floor cells (``truth_observable``) explored so far."""
         return self._explored()
 
     # ------------------------------------------------------------------ outputs

@@ -88,8 +88,9 @@ class Scenario:
         (:class:`~coverage_env.tasks.walls.RestMonitor`: a push a wall stops and a law that
         chatters about a point move the robot nowhere).  Coverage tasks end there.
     explore_done : float
-        Exploration is done (the episode terminates) when this fraction of the truly free,
-        reachable cells is explored.  Not 1: on the office a strip of 15 cells (0.02 %)
+        Exploration is done (the episode terminates) when this fraction of the observable
+        floor cells is explored (the truly free cells a robot's lidar can cross from where its
+        body fits: :mod:`coverage_env.tasks.observable`; on the office all of them).  Not 1: on the office a strip of 15 cells (0.02 %)
         beside one wall was crossed by no ray in 900 steps of the reference policy (seed 0).
     free_thresh, exclude_border : float or None, bool
         Map loading (see :func:`coverage_env.maps.load_map`): override the YAML's
