@@ -381,6 +381,69 @@ def test_view_points_see_a_frontier_slot_narrower_than_the_robot():
     assert pol._view_points(nav, occ, allowed, robot) == (None, None)
 
 
+def _walled_off_candidate(**kwargs):
+    """A 3 x 2 m exploration grid cut by a wall at x = 1.5 m with a 0.2 m gap (the
+    configuration space closes it), robot 0 at (0.5, 0.5) owning every vertex, two unseen
+    patches: one behind the wall, nearer in the (fake) tessellation's distance, one on the
+    robot's side in a corner.  Returns the policy after one retarget, and both patches."""
+    pol = _small_policy(**kwargs)
+    nx, ny = pol.shape
+    occ = np.zeros((nx, ny), np.float32)
+    ent = np.zeros((nx, ny), np.float32)
+    occ[30, :] = 1.0
+    occ[30, 18:22] = 0.0                                 # the gap, 0.2 m
+    ent[34:38, 18:22] = 1.0                              # unseen, behind the wall
+    ent[3:7, 33:37] = 1.0                                # unseen, the robot's side
+    behind, ours = np.zeros((nx, ny), bool), np.zeros((nx, ny), bool)
+    behind[33:39, 17:23] = ours[2:8, 32:38] = True
+    c = pol.cspace.base.coords
+    positions = np.array([[0.5, 0.5], [2.8, 0.2], [2.8, 1.8], [2.5, 1.0]])
+    tess = types.SimpleNamespace(owner=np.zeros(nx * ny, np.int64),
+                                 distance=np.linalg.norm(c - [1.6, 1.0], axis=1))
+    geo = types.SimpleNamespace(tess=tess, positions=positions, entropy=ent.ravel())
+    pol._t = 1
+    pol._maps, pol._frontier_cache, pol._views = (ent, occ), None, None
+    rob = pol._robots["robot_0"]
+    ok = pol._retarget("robot_0", 0, rob, geo, positions[0], occ)
+    return pol, rob, ok, geo, behind.ravel(), ours.ravel()
+
+
+def test_own_cell_candidate_the_configuration_space_walls_off_is_passed_over():
+    """The robot's own-cell frontier candidates are ranked by the tessellation's distance,
+    which runs through space the configuration space closes; the nearest such candidate,
+    behind a gap the body does not fit, is passed over (with every candidate of its part)
+    for the reachable one, and nothing is banned.  Before (``own_checked=False``) the
+    retarget took it, the robot found its way closed at once and banned it for good, one
+    candidate a step (Willow: 169 of the 342 cells left at 6,000 steps were banned so by
+    some robot)."""
+    pol, rob, ok, geo, behind, ours = _walled_off_candidate()
+    assert ok and ours[rob.watch] and rob.target == rob.watch
+    assert pol._reachable(rob, geo.positions[0], pol._maps[1], geo)
+    assert rob.blacklist is None
+    pol, rob, ok, geo, behind, ours = _walled_off_candidate(own_checked=False)
+    assert ok and behind[rob.watch]
+    assert not pol._reachable(rob, geo.positions[0], pol._maps[1], geo)
+
+
+def test_view_lines_cross_only_cells_seen_free():
+    """A view stand's line of sight may not cross a never-seen cell (occupancy 0.5): an
+    unseen cell may be wall (Willow's fan tips), and a stand that sees through it sees
+    nothing.  ``view_strict=False`` kept the old rule (only cells more likely wall than
+    free block the line)."""
+    from coverage_env.policies.lloyd import _sees
+
+    occ = np.zeros((10, 3), np.float32)
+    s = np.linspace(0.0, 1.0, 22)[1:-1]
+    strict, loose = _small_policy()._sight_limit, _small_policy(view_strict=False)._sight_limit
+    assert _sees(0, 1, 9, 1, occ, s, strict)
+    occ[5, 1] = 0.5
+    assert not _sees(0, 1, 9, 1, occ, s, strict) and _sees(0, 1, 9, 1, occ, s, loose)
+    occ[5, 1] = 0.45                                     # seen, more likely free
+    assert _sees(0, 1, 9, 1, occ, s, strict)
+    occ[5, 1], occ[9, 1] = 0.0, 0.5                      # the watched cell itself is unseen
+    assert _sees(0, 1, 9, 1, occ, s, strict)
+
+
 def test_planner_cache_key_compares_maps_as_array_equal_does():
     """The one-pass comparison of the cached maps (strided channels of one image, as in the
     observations) agrees with ``np.array_equal`` on both: -0 equals 0, NaN differs from

@@ -21,10 +21,12 @@
    least as long as the planned path takes to drive (``travel_slack``) plus ``view_steps``
    (on Willow a fixed 150 steps ended half way to far targets and the law pulled the robot
    back: 300-step swings, 54.5 % explored); a target not seen by then is left for
-   ``retry_steps``.  When no frontier cell is reachable, the robot goes to a free
-   configuration within ``view_reach`` that sees one the configuration space excludes
-   (narrow gaps, next to walls): the nearest, else the nearest that sees it from a part of
-   the configuration space a robot stands in; when there is nothing at all and the law presses into a
+   ``retry_steps``.  Frontier cells the configuration space excludes (narrow gaps, next to
+   walls) are served from view stands: a free configuration within ``view_reach`` that sees
+   one across cells seen free, the nearest, else the nearest that sees it from a part of the
+   configuration space a robot stands in; the stands compete with the reachable frontier
+   cells, nearest first.  The robot's own-cell candidates are ranked by the tessellation's
+   distance and checked for a way in.  When there is nothing at all and the law presses into a
    wall, it stands instead of pushing (Intel: thousands of robot-steps in contact).
 3. **Safety and drive**: the component of the velocity into the nearest wall the team has
    seen is dropped and the speed is capped by the clearance ahead
@@ -110,10 +112,22 @@ class GeodesicLloydPolicy:
         A target not seen when its commitment ends is no target for this many steps.
     view_reach : float
         How far (m) from a frontier cell the configuration space excludes a robot may stand
-        to see it (used only when no frontier cell is reachable).  3 m: with 1.5 m, Stata
-        seed 0 ended 2 cells short at 6,000 steps; with 3 m the cells of a wedge between
-        diagonal walls are seen from 2.6-3 m and it is done at 3,604, and 6 of the 7
-        real-map runs end done instead of 5 (README, real maps).
+        to see it.  3 m: with 1.5 m, Stata seed 0 ended 2 cells short at 6,000 steps; with
+        3 m the cells of a wedge between diagonal walls are seen from 2.6-3 m and it was done
+        at 3,604, and 6 of the 7 real-map runs ended done instead of 5 (README, real maps).
+    view_always : bool
+        View stands compete with the reachable frontier cells, nearest first (True), or are
+        sought only when no frontier cell is reachable (False, before 2026-12-17; on Willow
+        one always was).
+    view_strict : bool
+        A stand's line of sight crosses only cells seen more likely free than not (True), or
+        any cell not more likely wall than free (False, before 2026-12-17: a never-seen cell
+        may be wall, and a stand that looks through one sees nothing).
+    own_checked : bool
+        Plan the best own-cell candidate before taking it, and pass over it and its part of
+        the configuration space where the path never reaches the robot (True); False takes
+        it unchecked, as before 2026-12-17: the robot finds its way closed at once and bans
+        it for good, one candidate a step.
     """
 
     def __init__(self, env, *, gain: float = 1.0, u_min: float = 0.15, commit_steps: int = 150,
@@ -121,7 +135,8 @@ class GeodesicLloydPolicy:
                  margin: float = 0.05, blacklist_radius: float = 0.5, pressed_ratio: float = 0.3,
                  pressed_steps: int = 10, lookahead: float = 0.35, field_slack: float = 1.0,
                  travel_slack: float = 1.5, view_steps: int = 30, retry_steps: int = 600,
-                 view_reach: float = 3.0) -> None:
+                 view_reach: float = 3.0, view_always: bool = True, view_strict: bool = True,
+                 own_checked: bool = True) -> None:
         s = env.scenario
         self.scenario = s
         self.agents = list(env.possible_agents)
@@ -154,6 +169,9 @@ class GeodesicLloydPolicy:
         self.travel_slack, self.view_steps = float(travel_slack), int(view_steps)
         self.retry_steps = int(retry_steps)
         self.view_reach = float(view_reach)
+        self.view_always = bool(view_always)
+        self.own_checked = bool(own_checked)
+        self._sight_limit = 0.49 if view_strict else 0.5
         self._sight, self._view_offsets = _view_geometry(self.view_reach, self.h)
         self.dt = float(getattr(env, "control_dt", 0.1))  # the env's static description
         self.cspace = ConfigurationSpace(grid.shape, grid.resolution, env.body_radius, margin=margin,
@@ -367,16 +385,59 @@ class GeodesicLloydPolicy:
         if (cand & ~claimed).any():
             cand &= ~claimed
         best = -1
-        if cand.any():
-            own = cand & (geo.tess.owner == k)
-            if own.any():
-                score = np.where(own, geo.tess.distance, np.inf)
-            else:  # the nearest candidate is all that is needed: stop there
-                score = np.where(cand, self.cspace.distance_from(nav, p, toward=cand)[0], np.inf)
+        watch = -1
+        own = cand & (geo.tess.owner == k)
+        planned = False
+        while self.own_checked and own.any():
+            # the tessellation's distances run through space the configuration space may
+            # close: plan the best own candidate, and where its field never reaches the
+            # robot, drop it and every candidate that field reached (the same part)
+            score = np.where(own, geo.tess.distance, np.inf)
             best = int(np.argmin(score))
             if not np.isfinite(score[best]):
                 best = -1
-        watch = best
+                break
+            rob.target = rob.watch = watch = best
+            self._plan(rob, p, occ, geo)
+            if self._reachable(rob, p, occ, geo):
+                planned = True
+                break
+            part = np.isfinite(rob.to_target) if rob.to_target is not None else np.zeros_like(own)
+            part[best] = True
+            own &= ~part
+            cand &= ~part
+            best = watch = -1
+        if planned:
+            pass
+        elif not self.own_checked and own.any():
+            score = np.where(own, geo.tess.distance, np.inf)
+            best = int(np.argmin(score))
+            if not np.isfinite(score[best]):
+                best = -1
+            watch = best
+        elif self.view_always and cand.any():
+            # the nearest of the reachable frontier cells and the stands that see one
+            stand, watch_of = self._view_points(nav, occ, allowed, geo.positions)
+            goal = cand.copy()
+            if stand is not None:
+                mask = np.zeros(nav.blocked.shape, bool)
+                mask[stand] = True
+                if (mask & ~claimed).any():
+                    mask &= ~claimed
+                goal |= mask
+            score = np.where(goal, self.cspace.distance_from(nav, p, toward=goal)[0], np.inf)
+            best = int(np.argmin(score))
+            if not np.isfinite(score[best]):
+                best = -1
+            watch = best
+            if best >= 0 and not cand[best]:
+                watch = int(watch_of[np.flatnonzero(stand == best)[0]])
+        elif cand.any():  # the nearest candidate is all that is needed: stop there
+            score = np.where(cand, self.cspace.distance_from(nav, p, toward=cand)[0], np.inf)
+            best = int(np.argmin(score))
+            if not np.isfinite(score[best]):
+                best = -1
+            watch = best
         if best < 0:  # none the robot can reach: a place it can reach that sees one
             stand, watch_of = self._view_points(nav, occ, allowed, geo.positions)
             if stand is None:
@@ -391,7 +452,8 @@ class GeodesicLloydPolicy:
                 return False
             watch = int(watch_of[np.flatnonzero(stand == best)[0]])
         rob.target, rob.watch = best, watch
-        self._plan(rob, p, occ, geo)
+        if not planned:
+            self._plan(rob, p, occ, geo)
         rob.until = max(rob.until, self._t + self._travel_steps(rob, p, k))
         return True
 
@@ -420,7 +482,7 @@ class GeodesicLloydPolicy:
         si, sj = si[fi, fj], sj[fi, fj]
         s = self._sight
         seen = np.empty(f.size, bool)
-        _sees_each(si, sj, fi, fj, occ, s, seen)  # no cell more likely wall than free on the line
+        _sees_each(si, sj, fi, fj, occ, s, self._sight_limit, seen)  # no cell more likely wall than free on the line
         # the parts of the configuration space the robots stand in
         part, _ = ndimage.label(~blocked)
         ours = np.zeros(int(part.max()) + 1, bool)
@@ -433,7 +495,7 @@ class GeodesicLloydPolicy:
         if retry.size:
             di, dj = self._view_offsets
             out = np.full((retry.size, 2), -1, np.int64)
-            _nearest_view(fi[retry], fj[retry], di, dj, ours[part], occ, s, out)
+            _nearest_view(fi[retry], fj[retry], di, dj, ours[part], occ, s, self._sight_limit, out)
             got = out[:, 0] >= 0
             si[retry[got]], sj[retry[got]] = out[got, 0], out[got, 1]
             seen[retry[got]] = True
@@ -487,26 +549,26 @@ def _view_geometry(reach: float, h: float):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _sees(i, j, a, b, occ, s):  # pragma: no cover - jit
+def _sees(i, j, a, b, occ, s, lim):  # pragma: no cover - jit
     """Whether cell ``(i, j)`` sees cell ``(a, b)``: no cell with ``occ > 0.5`` on the
     straight line between their centres at the fractions ``s``, ``(a, b)`` itself excepted."""
     for t in range(s.shape[0]):
         li = np.int64(np.rint(i + (a - i) * s[t]))
         lj = np.int64(np.rint(j + (b - j) * s[t]))
-        if (li != a or lj != b) and occ[li, lj] > 0.5:
+        if (li != a or lj != b) and occ[li, lj] > lim:
             return False
     return True
 
 
 @njit(cache=True, nogil=True)
-def _sees_each(si, sj, fi, fj, occ, s, out):  # pragma: no cover - jit
+def _sees_each(si, sj, fi, fj, occ, s, lim, out):  # pragma: no cover - jit
     """``out[m]``: whether ``(si[m], sj[m])`` sees ``(fi[m], fj[m])`` (:func:`_sees`)."""
     for m in range(fi.shape[0]):
-        out[m] = _sees(si[m], sj[m], fi[m], fj[m], occ, s)
+        out[m] = _sees(si[m], sj[m], fi[m], fj[m], occ, s, lim)
 
 
 @njit(cache=True, nogil=True)
-def _nearest_view(fi, fj, di, dj, usable, occ, s, out):  # pragma: no cover - jit
+def _nearest_view(fi, fj, di, dj, usable, occ, s, lim, out):  # pragma: no cover - jit
     """For each frontier cell ``(fi, fj)``: the first cell at the offsets ``(di, dj)``
     (nearest first) that is ``usable`` and sees it (:func:`_sees`); ``out`` gets its
     ``(i, j)`` or stays ``-1``."""
@@ -517,7 +579,7 @@ def _nearest_view(fi, fj, di, dj, usable, occ, s, out):  # pragma: no cover - ji
             i, j = a + di[q], b + dj[q]
             if i < 0 or i >= nx or j < 0 or j >= ny or not usable[i, j]:
                 continue
-            if _sees(i, j, a, b, occ, s):
+            if _sees(i, j, a, b, occ, s, lim):
                 out[m, 0] = i
                 out[m, 1] = j
                 break
