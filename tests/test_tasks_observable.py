@@ -145,3 +145,14 @@ def test_office_scores_every_floor_cell_and_willow_not_all():
     assert not (env.truth_observable & ~env.truth_free).any()
     assert int(env.truth_free.sum()) == 28318
     assert int(env.truth_observable.sum()) == 28144
+    # the env's explored fraction is over these cells (12 scans standing still: a cell is
+    # explored after 10 misses)
+    from coverage_env.exploration.belief import explored_fraction
+
+    for _ in range(12):
+        _, _, _, _, infos = env.step({a: np.zeros(2, np.float32) for a in env.agents})
+    tau = env.scenario.tau
+    got = infos["robot_0"]["explored_fraction"]
+    assert got > 0.0
+    assert got == explored_fraction(env.belief.entropy, env.truth_observable, tau)
+    assert got != explored_fraction(env.belief.entropy, env.truth_free, tau)
