@@ -425,6 +425,37 @@ def test_own_cell_candidate_the_configuration_space_walls_off_is_passed_over():
     assert not pol._reachable(rob, geo.positions[0], pol._maps[1], geo)
 
 
+def test_view_points_for_a_free_pocket_no_robot_stands_in():
+    """A room behind a gap narrower than the body is free configuration space, but no
+    robot's part of it: no path leads to its frontier, so it needs a view stand as much as
+    a slot does.  With ``view_pockets`` (the default) its frontier cells get stands on the
+    robots' side, looking through the gap; without, nothing (Willow at 20,000 steps: the
+    patches left were such pockets, 99.55 / 99.29 % on seeds 0 / 1, against 99.64 / 99.83
+    with stands for them)."""
+    def views(**kwargs):
+        pol = _small_policy(**kwargs)
+        nx, ny = pol.shape
+        occ = np.zeros((nx, ny), np.float32)
+        ent = np.zeros((nx, ny), np.float32)
+        occ[30, :] = 1.0
+        occ[30, 18:22] = 0.0                             # the gap, 0.2 m
+        ent[45:50, 18:22] = 1.0                          # unseen, in the room behind it
+        robots = [[0.5, 0.5], [0.5, 1.5], [1.0, 1.0], [0.3, 1.0]]
+        nav = pol.cspace.space(occ, robots, pol.scenario.occupied_threshold, key=1)
+        pol._maps, pol._frontier_cache, pol._views = (ent, occ), None, None
+        assert not nav.blocked[45 * ny + 19]             # the room is free configuration space
+        return pol, nav, pol._view_points(nav, occ, np.ones(nx * ny, bool), robots)
+
+    pol, nav, (stands, watched) = views()
+    ny = pol.shape[1]
+    assert stands is not None and 45 in set(watched // ny)
+    assert np.all((watched // ny >= 45) & (watched // ny < 50) & (watched % ny >= 18) & (watched % ny < 22))
+    assert np.all(stands // ny < 30) and not nav.blocked[stands].any()
+    c = pol.cspace.base.coords
+    assert np.all(np.linalg.norm(c[stands] - c[watched], axis=1) <= pol.view_reach + 1e-9)
+    assert views(view_pockets=False)[2] == (None, None)
+
+
 def test_view_lines_cross_only_cells_seen_free():
     """A view stand's line of sight may not cross a never-seen cell (occupancy 0.5): an
     unseen cell may be wall (Willow's fan tips), and a stand that sees through it sees

@@ -24,9 +24,10 @@
    ``retry_steps``.  Frontier cells the configuration space excludes (narrow gaps, next to
    walls) are served from view stands: a free configuration within ``view_reach`` that sees
    one across cells seen free, the nearest, else the nearest that sees it from a part of the
-   configuration space a robot stands in; the stands compete with the reachable frontier
-   cells, nearest first.  The robot's own-cell candidates are ranked by the tessellation's
-   distance and checked for a way in.  When there is nothing at all and the law presses into a
+   configuration space a robot stands in; so are those of free pockets no robot's part
+   holds; the stands compete with the reachable frontier cells, nearest first.  The
+   robot's own-cell candidates are ranked by the tessellation's distance and checked for a
+   way in.  When there is nothing at all and the law presses into a
    wall, it stands instead of pushing (Intel: thousands of robot-steps in contact).
 3. **Safety and drive**: the component of the velocity into the nearest wall the team has
    seen is dropped and the speed is capped by the clearance ahead
@@ -128,6 +129,12 @@ class GeodesicLloydPolicy:
         the configuration space where the path never reaches the robot (True); False takes
         it unchecked, as before 2026-12-17: the robot finds its way closed at once and bans
         it for good, one candidate a step.
+    view_pockets : bool
+        View stands also for the frontier of free pockets of the configuration space that
+        no robot's part holds (a room behind a gap narrower than the body: no path leads
+        there either); False serves only frontier cells inside the configuration space's
+        obstacles, as before 2026-12-17 (Willow at 20,000 steps: 99.55 / 99.29 % on seeds
+        0 / 1 against 99.64 / 99.83 %; every other run the same episode).
     """
 
     def __init__(self, env, *, gain: float = 1.0, u_min: float = 0.15, commit_steps: int = 150,
@@ -136,7 +143,7 @@ class GeodesicLloydPolicy:
                  pressed_steps: int = 10, lookahead: float = 0.35, field_slack: float = 1.0,
                  travel_slack: float = 1.5, view_steps: int = 30, retry_steps: int = 600,
                  view_reach: float = 3.0, view_always: bool = True, view_strict: bool = True,
-                 own_checked: bool = True) -> None:
+                 own_checked: bool = True, view_pockets: bool = True) -> None:
         s = env.scenario
         self.scenario = s
         self.agents = list(env.possible_agents)
@@ -171,6 +178,7 @@ class GeodesicLloydPolicy:
         self.view_reach = float(view_reach)
         self.view_always = bool(view_always)
         self.own_checked = bool(own_checked)
+        self.view_pockets = bool(view_pockets)
         self._sight_limit = 0.49 if view_strict else 0.5
         self._sight, self._view_offsets = _view_geometry(self.view_reach, self.h)
         self.dt = float(getattr(env, "control_dt", 0.1))  # the env's static description
@@ -459,9 +467,10 @@ class GeodesicLloydPolicy:
 
     def _view_points(self, nav, occ, allowed, positions):
         """Frontier cells inside the configuration space's obstacles (narrow gaps, next to
-        walls) paired with a free configuration within ``view_reach`` that sees them (no
-        believed wall on the straight line): ``(stands, watched)`` vertex arrays, or
-        ``(None, None)``.  Once per step.
+        walls), and with ``view_pockets`` in free pockets no robot's part holds, paired with
+        a free configuration within ``view_reach`` that sees them (with ``view_strict``, only
+        cells seen more likely free than not on the straight line): ``(stands, watched)``
+        vertex arrays, or ``(None, None)``.  Once per step.
 
         The nearest free configuration is tried first.  Where it does not see the cell, or
         lies in a part of the configuration space no robot stands in (a pocket behind the
@@ -470,19 +479,10 @@ class GeodesicLloydPolicy:
         if self._views is not None:
             return self._views
         self._views = (None, None)
-        f = np.flatnonzero(self._frontier().ravel() & nav.blocked & allowed)
-        if f.size == 0 or nav.blocked.all():
+        if nav.blocked.all():
             return self._views
         ny = self.shape[1]
         blocked = nav.blocked.reshape(self.shape)
-        dist, (si, sj) = ndimage.distance_transform_edt(blocked, return_indices=True)
-        fi, fj = f // ny, f % ny
-        keep = dist[fi, fj] * self.h <= self.view_reach
-        fi, fj, f = fi[keep], fj[keep], f[keep]
-        si, sj = si[fi, fj], sj[fi, fj]
-        s = self._sight
-        seen = np.empty(f.size, bool)
-        _sees_each(si, sj, fi, fj, occ, s, self._sight_limit, seen)  # no cell more likely wall than free on the line
         # the parts of the configuration space the robots stand in
         part, _ = ndimage.label(~blocked)
         ours = np.zeros(int(part.max()) + 1, bool)
@@ -490,6 +490,20 @@ class GeodesicLloydPolicy:
             ci, cj = self.cspace.cell(p)
             ours[part[ci, cj]] = True
         ours[0] = False
+        out_of_reach = nav.blocked
+        if self.view_pockets:  # free pockets no robot's part holds: no path leads there either
+            out_of_reach = nav.blocked | ~ours[part].ravel()
+        f = np.flatnonzero(self._frontier().ravel() & out_of_reach & allowed)
+        if f.size == 0:
+            return self._views
+        dist, (si, sj) = ndimage.distance_transform_edt(blocked, return_indices=True)
+        fi, fj = f // ny, f % ny
+        keep = dist[fi, fj] * self.h <= self.view_reach
+        fi, fj, f = fi[keep], fj[keep], f[keep]
+        si, sj = si[fi, fj], sj[fi, fj]
+        s = self._sight
+        seen = np.empty(f.size, bool)
+        _sees_each(si, sj, fi, fj, occ, s, self._sight_limit, seen)  # the line's cells (_sees)
         usable = seen & ours[part[si, sj]]
         retry = np.flatnonzero(~usable)
         if retry.size:
@@ -550,8 +564,10 @@ def _view_geometry(reach: float, h: float):
 
 @njit(cache=True, nogil=True, inline="always")
 def _sees(i, j, a, b, occ, s, lim):  # pragma: no cover - jit
-    """Whether cell ``(i, j)`` sees cell ``(a, b)``: no cell with ``occ > 0.5`` on the
-    straight line between their centres at the fractions ``s``, ``(a, b)`` itself excepted."""
+    """Whether cell ``(i, j)`` sees cell ``(a, b)``: no cell with ``occ > lim`` on the
+    straight line between their centres at the fractions ``s``, ``(a, b)`` itself excepted
+    (``lim`` 0.5: only cells more likely wall than free block; 0.49, ``view_strict``: a
+    never-seen cell, 0.5, blocks too)."""
     for t in range(s.shape[0]):
         li = np.int64(np.rint(i + (a - i) * s[t]))
         lj = np.int64(np.rint(j + (b - j) * s[t]))
