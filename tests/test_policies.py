@@ -381,17 +381,26 @@ def test_view_points_see_a_frontier_slot_narrower_than_the_robot():
     assert pol._view_points(nav, occ, allowed, robot) == (None, None)
 
 
-def _walled_off_candidate(**kwargs):
-    """A 3 x 2 m exploration grid cut by a wall at x = 1.5 m with a 0.2 m gap (the
-    configuration space closes it), robot 0 at (0.5, 0.5) owning every vertex, two unseen
-    patches: one behind the wall, nearer in the (fake) tessellation's distance, one on the
-    robot's side in a corner.  Returns the policy after one retarget, and both patches."""
-    pol = _small_policy(**kwargs)
+def _gap_wall_maps(pol):
+    """Observed maps of the small policy's 3 x 2 m grid, all seen: a wall at x = 1.5 m with a
+    0.2 m gap in it (narrower than the body: the configuration space closes it).  Returns
+    ``(occ, ent)`` float32."""
     nx, ny = pol.shape
     occ = np.zeros((nx, ny), np.float32)
     ent = np.zeros((nx, ny), np.float32)
     occ[30, :] = 1.0
     occ[30, 18:22] = 0.0                                 # the gap, 0.2 m
+    return occ, ent
+
+
+def _walled_off_candidate(**kwargs):
+    """The gap wall's grid (:func:`_gap_wall_maps`), robot 0 at (0.5, 0.5) owning every
+    vertex, two unseen patches: one behind the wall, nearer in the (fake) tessellation's
+    distance, one on the robot's side in a corner.  Returns the policy after one retarget,
+    and both patches."""
+    pol = _small_policy(**kwargs)
+    nx, ny = pol.shape
+    occ, ent = _gap_wall_maps(pol)
     ent[34:38, 18:22] = 1.0                              # unseen, behind the wall
     ent[3:7, 33:37] = 1.0                                # unseen, the robot's side
     behind, ours = np.zeros((nx, ny), bool), np.zeros((nx, ny), bool)
@@ -414,8 +423,7 @@ def test_own_cell_candidate_the_configuration_space_walls_off_is_passed_over():
     behind a gap the body does not fit, is passed over (with every candidate of its part)
     for the reachable one, and nothing is banned.  Before (``own_checked=False``) the
     retarget took it, the robot found its way closed at once and banned it for good, one
-    candidate a step (Willow: 169 of the 342 cells left at 6,000 steps were banned so by
-    some robot)."""
+    candidate a step (Willow seed 0, steps 5,236-5,240: five in a row)."""
     pol, rob, ok, geo, behind, ours = _walled_off_candidate()
     assert ok and ours[rob.watch] and rob.target == rob.watch
     assert pol._reachable(rob, geo.positions[0], pol._maps[1], geo)
@@ -435,10 +443,7 @@ def test_view_points_for_a_free_pocket_no_robot_stands_in():
     def views(**kwargs):
         pol = _small_policy(**kwargs)
         nx, ny = pol.shape
-        occ = np.zeros((nx, ny), np.float32)
-        ent = np.zeros((nx, ny), np.float32)
-        occ[30, :] = 1.0
-        occ[30, 18:22] = 0.0                             # the gap, 0.2 m
+        occ, ent = _gap_wall_maps(pol)
         ent[45:50, 18:22] = 1.0                          # unseen, in the room behind it
         robots = [[0.5, 0.5], [0.5, 1.5], [1.0, 1.0], [0.3, 1.0]]
         nav = pol.cspace.space(occ, robots, pol.scenario.occupied_threshold, key=1)

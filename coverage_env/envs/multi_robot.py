@@ -49,12 +49,11 @@ Infos (per agent; the same float keys at reset and at every step)
     ``H``, ``H_k`` (this robot's cell term), ``explored_fraction`` (of the observable floor
     cells, ``env.truth_observable``: the truly free cells a robot's lidar can cross from where
     its body fits, :mod:`coverage_env.tasks.observable`; entropy below ``tau``; 1 on coverage
-    tasks), ``collisions`` (this robot
-    touches a wall or a robot, 0/1), ``collisions_total``, ``reward_coverage``,
-    ``reward_collision`` (the two terms of the reward), ``speed_ref`` (this robot's reference
-    speed ``|u_k|``), ``rest_speed`` (the length of its mean over the rest window, less the
-    push into a near wall: what the rest criterion compares), ``at_rest``, ``sim_failure`` (1
-    after a physics blow-up, which ends the episode), ``step``.
+    tasks), ``collisions`` (this robot touches a wall or a robot, 0/1), ``collisions_total``,
+    ``reward_coverage``, ``reward_collision`` (the two terms of the reward), ``speed_ref``
+    (this robot's reference speed ``|u_k|``), ``rest_speed`` (the length of its mean over the
+    rest window, less the push into a near wall: what the rest criterion compares),
+    ``at_rest``, ``sim_failure`` (1 after a physics blow-up, which ends the episode), ``step``.
 
 Episode end
     Termination: exploration tasks when every observable cell is explored (``explore_done``

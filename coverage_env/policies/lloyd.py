@@ -392,71 +392,33 @@ class GeodesicLloydPolicy:
         claimed = claimed.ravel()
         if (cand & ~claimed).any():
             cand &= ~claimed
-        best = -1
-        watch = -1
         own = cand & (geo.tess.owner == k)
-        planned = False
-        while self.own_checked and own.any():
-            # the tessellation's distances run through space the configuration space may
-            # close: plan the best own candidate, and where its field never reaches the
-            # robot, drop it and every candidate that field reached (the same part)
-            score = np.where(own, geo.tess.distance, np.inf)
-            best = int(np.argmin(score))
-            if not np.isfinite(score[best]):
-                best = -1
-                break
-            rob.target = rob.watch = watch = best
-            self._plan(rob, p, occ, geo)
-            if self._reachable(rob, p, occ, geo):
-                planned = True
-                break
-            part = np.isfinite(rob.to_target) if rob.to_target is not None else np.zeros_like(own)
-            part[best] = True
-            own &= ~part
-            cand &= ~part
-            best = watch = -1
-        if planned:
-            pass
-        elif not self.own_checked and own.any():
-            score = np.where(own, geo.tess.distance, np.inf)
-            best = int(np.argmin(score))
-            if not np.isfinite(score[best]):
-                best = -1
-            watch = best
-        elif self.view_always and cand.any():
-            # the nearest of the reachable frontier cells and the stands that see one
-            stand, watch_of = self._view_points(nav, occ, allowed, geo.positions)
-            goal = cand.copy()
-            if stand is not None:
-                mask = np.zeros(nav.blocked.shape, bool)
-                mask[stand] = True
-                if (mask & ~claimed).any():
-                    mask &= ~claimed
-                goal |= mask
-            score = np.where(goal, self.cspace.distance_from(nav, p, toward=goal)[0], np.inf)
-            best = int(np.argmin(score))
-            if not np.isfinite(score[best]):
-                best = -1
-            watch = best
+        best, planned = -1, False
+        if self.own_checked:
+            best, planned = self._own_candidate(rob, own, cand, geo, p, occ)
+        elif own.any():
+            best = _nearest(np.where(own, geo.tess.distance, np.inf))
+        watch = best
+        stands_ranked = False
+        if best < 0 and cand.any():  # the nearest candidate (the sweep stops there) ...
+            goal = cand
+            if self.view_always:  # ... or the nearest stand that sees one
+                stand, watch_of = self._view_points(nav, occ, allowed, geo.positions)
+                if stand is not None:
+                    goal = cand | _stand_mask(stand, claimed)
+                    stands_ranked = True
+            best = watch = _nearest(np.where(goal, self.cspace.distance_from(nav, p, toward=goal)[0], np.inf))
             if best >= 0 and not cand[best]:
                 watch = int(watch_of[np.flatnonzero(stand == best)[0]])
-        elif cand.any():  # the nearest candidate is all that is needed: stop there
-            score = np.where(cand, self.cspace.distance_from(nav, p, toward=cand)[0], np.inf)
-            best = int(np.argmin(score))
-            if not np.isfinite(score[best]):
-                best = -1
-            watch = best
         if best < 0:  # none the robot can reach: a place it can reach that sees one
+            if stands_ranked:
+                return False  # the sweep above ranked the stands already: none is reachable
             stand, watch_of = self._view_points(nav, occ, allowed, geo.positions)
             if stand is None:
                 return False
-            mask = np.zeros(nav.blocked.shape, bool)
-            mask[stand] = True
-            if (mask & ~claimed).any():
-                mask &= ~claimed
-            score = np.where(mask, self.cspace.distance_from(nav, p, toward=mask)[0], np.inf)
-            best = int(np.argmin(score))
-            if not np.isfinite(score[best]):
+            mask = _stand_mask(stand, claimed)
+            best = _nearest(np.where(mask, self.cspace.distance_from(nav, p, toward=mask)[0], np.inf))
+            if best < 0:
                 return False
             watch = int(watch_of[np.flatnonzero(stand == best)[0]])
         rob.target, rob.watch = best, watch
@@ -464,6 +426,26 @@ class GeodesicLloydPolicy:
             self._plan(rob, p, occ, geo)
         rob.until = max(rob.until, self._t + self._travel_steps(rob, p, k))
         return True
+
+    def _own_candidate(self, rob: _Robot, own, cand, geo: TeamGeometry, p, occ) -> tuple[int, bool]:
+        """The best own-cell candidate by the tessellation's distance whose path reaches the
+        robot, planned: ``(vertex, True)``, or ``(-1, False)``.  The tessellation's distances
+        run through space the configuration space may close: where a candidate's field never
+        reaches the robot, it and every candidate that field reached (the same part) are
+        dropped from ``own`` and ``cand`` (in place) and the next is tried."""
+        while own.any():
+            best = _nearest(np.where(own, geo.tess.distance, np.inf))
+            if best < 0:
+                break
+            rob.target = rob.watch = best
+            self._plan(rob, p, occ, geo)
+            if self._reachable(rob, p, occ, geo):
+                return best, True
+            part = np.isfinite(rob.to_target) if rob.to_target is not None else np.zeros_like(own)
+            part[best] = True
+            own &= ~part
+            cand &= ~part
+        return -1, False
 
     def _view_points(self, nav, occ, allowed, positions):
         """Frontier cells inside the configuration space's obstacles (narrow gaps, next to
@@ -546,6 +528,22 @@ class GeodesicLloydPolicy:
         if rob.to_target is None:
             return np.zeros(2)
         return carrot(rob.to_target, p, self.cspace, self.cspace.base.coords[rob.target], self.max_linear[k])
+
+
+def _nearest(score: np.ndarray) -> int:
+    """The vertex of the smallest finite ``score``, or -1 where none is finite."""
+    best = int(np.argmin(score))
+    return best if np.isfinite(score[best]) else -1
+
+
+def _stand_mask(stand: np.ndarray, claimed: np.ndarray) -> np.ndarray:
+    """Per vertex, the view stands ``stand``, less those teammates claimed unless that
+    leaves none."""
+    mask = np.zeros(claimed.shape, bool)
+    mask[stand] = True
+    if (mask & ~claimed).any():
+        mask &= ~claimed
+    return mask
 
 
 def _view_geometry(reach: float, h: float):
