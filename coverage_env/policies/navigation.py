@@ -33,7 +33,7 @@ import numpy as np
 from scipy import ndimage
 
 from ..geometry import GridSpace, geodesic_voronoi
-from ..tasks.walls import wall_distances
+from ..tasks.walls import clearance_footprint
 
 __all__ = ["ConfigurationSpace", "carrot", "frontier_cells"]
 
@@ -65,14 +65,10 @@ class ConfigurationSpace:
         di, dj = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="ij")
         keep = di ** 2 + dj ** 2 <= r * r
         self._robot_disc = (di[keep], dj[keep])
-        # the dilation's stamp: the cells whose centre lies nearer than the radius to the
-        # square of a wall cell at the stamp's origin (not to its centre: on a 0.2 m grid a
-        # wall's diagonal neighbour has its centre 0.28 m from the wall's centre but 0.14 m
-        # from its corner, inside a 0.17 m body)
-        off = np.stack([di.ravel(), dj.ravel()], axis=1) * self.h
-        keep = (wall_distances(off, self.h) < self.radius).reshape(di.shape)   # the guard's rule
-        self._footprint = keep
-        self._stamp = (di[keep], dj[keep])
+        # the dilation's stamp: the cells nearer than the radius to a wall cell's square
+        # (the guard's rule)
+        self._footprint = clearance_footprint(self.radius, self.h)
+        self._stamp = (di[self._footprint], dj[self._footprint])
         r = max(1, int(round(float(lookahead) / self.h)))
         di, dj = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="ij")
         keep = di ** 2 + dj ** 2 <= r * r

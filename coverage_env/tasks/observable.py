@@ -43,7 +43,7 @@ from numba import njit
 from scipy import ndimage
 
 from ..exploration.raycast import max_cells, walk_segment
-from .walls import wall_distances
+from .walls import clearance_footprint
 
 __all__ = ["ObservableCells", "observable_cells", "standing_cells"]
 
@@ -52,12 +52,10 @@ def standing_cells(free: np.ndarray, resolution: float, body_radius: float) -> n
     """Cells whose centre is at least ``body_radius`` from every non-free cell's square
     (cells outside the grid count as walls): where a disc robot's centre fits."""
     free = np.asarray(free, bool)
-    r = int(math.ceil(body_radius / resolution)) + 1
-    di, dj = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="ij")
-    off = np.stack([di.ravel(), dj.ravel()], axis=1) * float(resolution)
-    stamp = (wall_distances(off, float(resolution)) < body_radius).reshape(di.shape)
+    stamp = clearance_footprint(body_radius, resolution)
+    r = stamp.shape[0] // 2
     wall = np.pad(~free, r, constant_values=True)
-    return ~ndimage.binary_dilation(wall, structure=stamp)[r:-r, r:-r]
+    return ~ndimage.binary_dilation(wall, structure=stamp)[r:r + free.shape[0], r:r + free.shape[1]]
 
 
 class ObservableCells:

@@ -39,7 +39,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["RestMonitor", "nearest_points", "slide_off", "wall_distances", "walls_near"]
+__all__ = ["RestMonitor", "clearance_footprint", "nearest_points", "slide_off", "wall_distances", "walls_near"]
 
 
 def walls_near(occ: np.ndarray, p: np.ndarray, resolution: float, reach: float, threshold: float) -> np.ndarray:
@@ -77,6 +77,19 @@ def wall_distances(off: np.ndarray, resolution: float) -> np.ndarray:
     clearance by up to ``(sqrt(2) - 1) / 2`` of a cell, 4 cm on a 0.2 m grid.)"""
     a = np.maximum(np.abs(off) - 0.5 * resolution, 0.0)
     return np.sqrt(a[:, 0] * a[:, 0] + a[:, 1] * a[:, 1])
+
+
+def clearance_footprint(radius: float, resolution: float) -> np.ndarray:
+    """Bool ``(2r + 1, 2r + 1)`` stamp, ``r = ceil(radius / resolution)``: the cells whose
+    centre lies nearer than ``radius`` to the square of a wall cell at the centre
+    (:func:`wall_distances`; not to its centre: on a 0.2 m grid a wall's diagonal neighbour
+    has its centre 0.28 m from the wall's centre but 0.14 m from its corner, inside a
+    0.17 m body).  Dilating walls by it gives the cells a disc of ``radius`` does not fit."""
+    h = float(resolution)
+    r = int(math.ceil(float(radius) / h))
+    di, dj = np.meshgrid(np.arange(-r, r + 1), np.arange(-r, r + 1), indexing="ij")
+    off = np.stack([di.ravel(), dj.ravel()], axis=1) * h
+    return (wall_distances(off, h) < radius).reshape(di.shape)
 
 
 def nearest_points(off: np.ndarray, resolution: float) -> np.ndarray:
