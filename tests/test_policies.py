@@ -480,6 +480,61 @@ def test_view_lines_cross_only_cells_seen_free():
     assert _sees(0, 1, 9, 1, occ, s, strict)
 
 
+def _behind_unseen_gap(**kwargs):
+    """The gap wall's grid (:func:`_gap_wall_maps`) with the gap and the room behind never
+    seen (occupancy 0.5), but for a patch behind the gap seen free once, not explored;
+    robot 0 at (0.5, 1.0) owns every vertex and has banned the gap's cells (its only
+    frontier) for good.  Returns the policy after one retarget, the robot, whether it found
+    a target, and the mask of the room behind the wall."""
+    pol = _small_policy(**kwargs)
+    nx, ny = pol.shape
+    occ, ent = _gap_wall_maps(pol)
+    occ[30, 18:22], ent[30, 18:22] = 0.5, 1.0            # the gap: never seen
+    occ[31:], ent[31:] = 0.5, 1.0                        # nor the room behind it ...
+    occ[31:36, 17:23], ent[31:36, 17:23] = 0.3, 0.9      # ... but for a patch seen free once
+    behind = np.zeros((nx, ny), bool)
+    behind[31:] = True
+    positions = np.array([[0.5, 1.0], [0.3, 0.3], [0.3, 1.7], [1.0, 0.3]])
+    c = pol.cspace.base.coords
+    tess = types.SimpleNamespace(owner=np.zeros(nx * ny, np.int64), distance=np.linalg.norm(c - positions[0], axis=1))
+    geo = types.SimpleNamespace(tess=tess, positions=positions, entropy=ent.ravel())
+    pol._t = 1
+    pol._maps, pol._frontier_cache, pol._views = (ent, occ), None, None
+    rob = pol._robots["robot_0"]
+    rob.blacklist = np.zeros(nx * ny, np.int64)
+    gap = np.zeros((nx, ny), bool)
+    gap[30, 18:22] = True
+    assert np.array_equal(pol._frontier() & ~gap, np.zeros_like(gap))   # the gap is the only frontier
+    rob.blacklist[gap.ravel()] = np.iinfo(np.int64).max
+    ok = pol._retarget("robot_0", 0, rob, geo, positions[0], occ)
+    return pol, rob, ok, behind.ravel()
+
+
+def test_last_resort_stands_look_through_never_seen_cells():
+    """A robot with no frontier cell and no view stand left (here: it banned the only
+    frontier, a never-seen gap narrower than the body) takes the last resort: a stand in
+    its part of the configuration space, within 0.9 of the sensor range, whose segment to
+    a cell still unexplored behind the gap crosses no cell more likely wall than free
+    (through the never-seen gap: nothing else is left).  With ``view_last=False`` it has
+    no target (Willow seed 0 at 20,000-30,000 steps: no robot had one, 101 cells left)."""
+    from coverage_env.exploration.raycast import max_cells, walk_segment
+
+    pol, rob, ok, behind = _behind_unseen_gap()
+    assert ok and behind[rob.watch] and rob.target != rob.watch
+    assert pol._reachable(rob, np.array([0.5, 1.0]), pol._maps[1], types.SimpleNamespace(positions=None))
+    ny = pol.shape[1]
+    (si, sj), (fi, fj) = divmod(rob.target, ny), divmod(rob.watch, ny)
+    assert si < 30 and np.hypot(si - fi, sj - fj) * pol.h <= 0.9 * 4.0
+    occ = pol._maps[1]
+    buf = np.empty(max_cells(pol.shape), np.int64)
+    ends = [(fi + x, fj + y) for x, y in [(0.5, 0.5), (0.1, 0.1), (0.9, 0.1), (0.1, 0.9), (0.9, 0.9)]]
+    lines = [buf[:walk_segment(si + 0.5, sj + 0.5, x, y, *pol.shape, buf)].copy() for x, y in ends]
+    clear = [line for line in lines if np.all(occ.ravel()[line[line != rob.watch]] <= 0.5)]
+    assert clear and any((occ.ravel()[line] == 0.5).any() for line in clear)   # through the gap
+    pol, rob, ok, behind = _behind_unseen_gap(view_last=False)
+    assert not ok
+
+
 def test_planner_cache_key_compares_maps_as_array_equal_does():
     """The one-pass comparison of the cached maps (strided channels of one image, as in the
     observations) agrees with ``np.array_equal`` on both: -0 equals 0, NaN differs from

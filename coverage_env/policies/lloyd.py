@@ -27,8 +27,10 @@
    configuration space a robot stands in; so are those of free pockets no robot's part
    holds; the stands compete with the reachable frontier cells, nearest first.  The
    robot's own-cell candidates are ranked by the tessellation's distance and checked for a
-   way in.  When there is nothing at all and the law presses into a
-   wall, it stands instead of pushing (Intel: thousands of robot-steps in contact).
+   way in.  A robot with none of these goes, as a last resort, to the nearest stand whose
+   ray to any unexplored cell crosses no believed wall (never-seen cells included).  When
+   there is nothing at all and the law presses into a wall, it stands instead of pushing
+   (Intel: thousands of robot-steps in contact).
 3. **Safety and drive**: the component of the velocity into the nearest wall the team has
    seen is dropped and the speed is capped by the clearance ahead
    (:class:`~coverage_env.policies.control.WallGuard`), then a turn-then-drive controller makes
@@ -63,6 +65,7 @@ import numpy as np
 from numba import njit
 from scipy import ndimage
 
+from ..exploration.raycast import max_cells, walk_segment
 from ..tasks import TeamGeometry, TeamPlanner
 from .control import TeammateStop, WallGuard, drive_action
 from .navigation import ConfigurationSpace, carrot, frontier_cells
@@ -135,6 +138,14 @@ class GeodesicLloydPolicy:
         there either); False serves only frontier cells inside the configuration space's
         obstacles, as before 2026-12-17 (Willow at 20,000 steps: 99.55 / 99.29 % on seeds
         0 / 1 against 99.64 / 99.83 %; every other run the same episode).
+    view_last, last_every : bool, int
+        The last resort of a robot with no frontier cell and no view stand to go to: the
+        nearest stand (in its part of the configuration space, within 0.9 of the team's
+        shortest sensor range) whose ray to any unexplored cell next to seen free space
+        crosses no cell more likely wall than free, never-seen cells included; made for
+        the team every ``last_every`` steps.  Without it (as before the flag) Willow stalled
+        at 99.64 / 99.83 % on seeds 0 / 1, no robot with a target; with it both are done,
+        at 18,084 / 18,917 steps.
     """
 
     def __init__(self, env, *, gain: float = 1.0, u_min: float = 0.15, commit_steps: int = 150,
@@ -143,7 +154,8 @@ class GeodesicLloydPolicy:
                  pressed_steps: int = 10, lookahead: float = 0.35, field_slack: float = 1.0,
                  travel_slack: float = 1.5, view_steps: int = 30, retry_steps: int = 600,
                  view_reach: float = 3.0, view_always: bool = True, view_strict: bool = True,
-                 own_checked: bool = True, view_pockets: bool = True) -> None:
+                 own_checked: bool = True, view_pockets: bool = True, view_last: bool = True,
+                 last_every: int = 20) -> None:
         s = env.scenario
         self.scenario = s
         self.agents = list(env.possible_agents)
@@ -179,6 +191,11 @@ class GeodesicLloydPolicy:
         self.view_always = bool(view_always)
         self.own_checked = bool(own_checked)
         self.view_pockets = bool(view_pockets)
+        self.view_last, self.last_every = bool(view_last), int(last_every)
+        # the last resort's stands: within 0.9 of the shortest sensor range of the team
+        self._last_reach = 0.9 * float(min(s.radii()))
+        self._last_offsets = _view_geometry(self._last_reach, self.h)[1]
+        self._ray_buf = np.empty(max_cells(grid.shape), np.int64)
         self._sight_limit = 0.49 if view_strict else 0.5
         self._sight, self._view_offsets = _view_geometry(self.view_reach, self.h)
         self.dt = float(getattr(env, "control_dt", 0.1))  # the env's static description
@@ -192,6 +209,7 @@ class GeodesicLloydPolicy:
         self._t = 0
         self.stop.reset()
         self.last_geometry: TeamGeometry | None = None
+        self._last = None  # the last resort's stands and the step they were made (_last_views)
 
     # ------------------------------------------------------------------ the step
     def __call__(self, observations: dict) -> dict:
@@ -410,17 +428,18 @@ class GeodesicLloydPolicy:
             best = watch = _nearest(np.where(goal, self.cspace.distance_from(nav, p, toward=goal)[0], np.inf))
             if best >= 0 and not cand[best]:
                 watch = int(watch_of[np.flatnonzero(stand == best)[0]])
-        if best < 0:  # none the robot can reach: a place it can reach that sees one
-            if stands_ranked:
-                return False  # the sweep above ranked the stands already: none is reachable
+        if best < 0 and not stands_ranked:  # none the robot can reach: a place it can reach that sees one
             stand, watch_of = self._view_points(nav, occ, allowed, geo.positions)
-            if stand is None:
-                return False
-            mask = _stand_mask(stand, claimed)
-            best = _nearest(np.where(mask, self.cspace.distance_from(nav, p, toward=mask)[0], np.inf))
-            if best < 0:
-                return False
-            watch = int(watch_of[np.flatnonzero(stand == best)[0]])
+            if stand is not None:
+                best, watch = self._nearest_stand(nav, p, stand, watch_of, claimed)
+        if best < 0 and self.view_last:  # nothing at all: any unexplored cell a reachable stand may see
+            stand, watch_of = self._last_views(nav, occ, geo.positions)
+            if stand is not None:
+                ok = allowed[watch_of]
+                if ok.any():
+                    best, watch = self._nearest_stand(nav, p, stand[ok], watch_of[ok], claimed)
+        if best < 0:
+            return False
         rob.target, rob.watch = best, watch
         if not planned:
             self._plan(rob, p, occ, geo)
@@ -447,6 +466,68 @@ class GeodesicLloydPolicy:
             cand &= ~part
         return -1, False
 
+    def _nearest_stand(self, nav, p, stand, watch_of, claimed) -> tuple[int, int]:
+        """The stand nearest the robot along the configuration space, teammates' claims
+        avoided unless only they are left, and the cell it watches: ``(stand, watch)``, or
+        ``(-1, -1)`` where none is reachable."""
+        mask = _stand_mask(stand, claimed)
+        best = _nearest(np.where(mask, self.cspace.distance_from(nav, p, toward=mask)[0], np.inf))
+        if best < 0:
+            return -1, -1
+        return best, int(watch_of[np.flatnonzero(stand == best)[0]])
+
+    def _our_parts(self, nav, positions) -> np.ndarray:
+        """Bool grid: the configuration space's free cells in a part (4-connected) that a
+        robot stands in."""
+        part, _ = ndimage.label(~nav.blocked.reshape(self.shape))
+        ours = np.zeros(int(part.max()) + 1, bool)
+        for p in positions:
+            ours[part[self.cspace.cell(p)]] = True
+        ours[0] = False
+        return ours[part]
+
+    def _last_views(self, nav, occ, positions):
+        """The last resort, for a robot with no frontier cell and no view stand to go to:
+        every unexplored cell not more likely wall than free that is, or touches (8
+        neighbours), a cell seen more likely free, paired with the nearest stand within
+        ``0.9`` of the team's shortest sensor range, in a part a robot stands in, whose
+        segment to the cell's centre or to a point a tenth inside one of its corners
+        crosses no cell more likely wall than free (the lidar's ray walker; never-seen
+        cells may be crossed: nothing else is left).  ``(stands, watched)``, bans not
+        applied (the caller filters its own), or ``(None, None)``.
+
+        Made for the team at most every ``last_every`` steps (25 ms on Willow at 0.2 m
+        with 2,700 such cells; robots with nothing to do ask every step) and, between,
+        less the cells explored since."""
+        t = self._t
+        if self._last is None or t - self._last[0] >= self.last_every:
+            self._last = (t, *self._last_views_now(nav, occ, positions))
+        _, stand, watched = self._last
+        if stand is None:
+            return None, None
+        ent = self._maps[0].ravel()
+        left = ent[watched] * LN2 >= self.scenario.tau
+        return (stand[left], watched[left]) if left.any() else (None, None)
+
+    def _last_views_now(self, nav, occ, positions):
+        ent, _ = self._maps
+        passable = occ <= 0.5
+        cand = (ent * LN2 >= self.scenario.tau) & passable
+        cand &= ndimage.binary_dilation(occ < 0.5, structure=np.ones((3, 3), bool))
+        fi, fj = np.nonzero(cand)
+        if fi.size == 0:
+            return None, None
+        usable = self._our_parts(nav, positions)
+        di, dj = self._last_offsets
+        out = np.full((fi.size, 2), -1, np.int64)
+        _nearest_view_rays(fi.astype(np.int64), fj.astype(np.int64), di, dj, usable, passable,
+                           self._last_reach / self.h, self._ray_buf, out)
+        got = out[:, 0] >= 0
+        if not got.any():
+            return None, None
+        ny = self.shape[1]
+        return out[got, 0] * ny + out[got, 1], fi[got] * ny + fj[got]
+
     def _view_points(self, nav, occ, allowed, positions):
         """Frontier cells inside the configuration space's obstacles (narrow gaps, next to
         walls), and with ``view_pockets`` in free pockets no robot's part holds, paired with
@@ -465,16 +546,10 @@ class GeodesicLloydPolicy:
             return self._views
         ny = self.shape[1]
         blocked = nav.blocked.reshape(self.shape)
-        # the parts of the configuration space the robots stand in
-        part, _ = ndimage.label(~blocked)
-        ours = np.zeros(int(part.max()) + 1, bool)
-        for p in positions:
-            ci, cj = self.cspace.cell(p)
-            ours[part[ci, cj]] = True
-        ours[0] = False
+        ours = self._our_parts(nav, positions)  # the parts of the configuration space the robots stand in
         out_of_reach = nav.blocked
         if self.view_pockets:  # free pockets no robot's part holds: no path leads there either
-            out_of_reach = nav.blocked | ~ours[part].ravel()
+            out_of_reach = nav.blocked | ~ours.ravel()
         f = np.flatnonzero(self._frontier().ravel() & out_of_reach & allowed)
         if f.size == 0:
             return self._views
@@ -486,12 +561,12 @@ class GeodesicLloydPolicy:
         s = self._sight
         seen = np.empty(f.size, bool)
         _sees_each(si, sj, fi, fj, occ, s, self._sight_limit, seen)  # the line's cells (_sees)
-        usable = seen & ours[part[si, sj]]
+        usable = seen & ours[si, sj]
         retry = np.flatnonzero(~usable)
         if retry.size:
             di, dj = self._view_offsets
             out = np.full((retry.size, 2), -1, np.int64)
-            _nearest_view(fi[retry], fj[retry], di, dj, ours[part], occ, s, self._sight_limit, out)
+            _nearest_view(fi[retry], fj[retry], di, dj, ours, occ, s, self._sight_limit, out)
             got = out[:, 0] >= 0
             si[retry[got]], sj[retry[got]] = out[got, 0], out[got, 1]
             seen[retry[got]] = True
@@ -594,6 +669,46 @@ def _nearest_view(fi, fj, di, dj, usable, occ, s, lim, out):  # pragma: no cover
             if i < 0 or i >= nx or j < 0 or j >= ny or not usable[i, j]:
                 continue
             if _sees(i, j, a, b, occ, s, lim):
+                out[m, 0] = i
+                out[m, 1] = j
+                break
+
+
+@njit(cache=True, nogil=True)
+def _nearest_view_rays(fi, fj, di, dj, usable, passable, rc, buf, out):  # pragma: no cover - jit
+    """For each cell ``(fi, fj)``: the first ``usable`` cell at the offsets ``(di, dj)``
+    (nearest first) whose centre's segment to the cell's centre, or to a point a tenth of a
+    cell inside one of its corners, is at most ``rc`` cells long and crosses only
+    ``passable`` cells (the cell itself excepted; :func:`walk_segment`); ``out`` gets its
+    ``(i, j)`` or stays ``-1``."""
+    nx, ny = usable.shape
+    flat = passable.ravel()
+    px = np.array([0.5, 0.1, 0.9, 0.1, 0.9])
+    py = np.array([0.5, 0.1, 0.1, 0.9, 0.9])
+    r2 = rc * rc
+    for m in range(fi.shape[0]):
+        a, b = fi[m], fj[m]
+        goal = a * ny + b
+        found = False
+        for q in range(di.shape[0]):
+            i, j = a + di[q], b + dj[q]
+            if i < 0 or i >= nx or j < 0 or j >= ny or not usable[i, j]:
+                continue
+            for t in range(5):
+                dx = a + px[t] - (i + 0.5)
+                dy = b + py[t] - (j + 0.5)
+                if dx * dx + dy * dy > r2:
+                    continue
+                k = walk_segment(i + 0.5, j + 0.5, a + px[t], b + py[t], nx, ny, buf)
+                clear = True
+                for c in range(k):
+                    if buf[c] != goal and not flat[buf[c]]:
+                        clear = False
+                        break
+                if clear:
+                    found = True
+                    break
+            if found:
                 out[m, 0] = i
                 out[m, 1] = j
                 break
