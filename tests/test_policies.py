@@ -515,8 +515,10 @@ def test_last_resort_stands_look_through_never_seen_cells():
     frontier, a never-seen gap narrower than the body) takes the last resort: a stand in
     its part of the configuration space, within 0.9 of the sensor range, whose segment to
     a cell still unexplored behind the gap crosses no cell more likely wall than free
-    (through the never-seen gap: nothing else is left).  With ``view_last=False`` it has
-    no target (Willow seed 0 at 20,000-30,000 steps: no robot had one, 101 cells left)."""
+    (through the never-seen gap: nothing else is left).  The stands are made every
+    ``last_every`` steps, and cells explored in between are dropped.  With
+    ``view_last=False`` it has no target (Willow seed 0 at 20,000-30,000 steps: no robot
+    had one, 101 cells left)."""
     from coverage_env.exploration.raycast import max_cells, walk_segment
 
     pol, rob, ok, behind = _behind_unseen_gap()
@@ -531,6 +533,18 @@ def test_last_resort_stands_look_through_never_seen_cells():
     lines = [buf[:walk_segment(si + 0.5, sj + 0.5, x, y, *pol.shape, buf)].copy() for x, y in ends]
     clear = [line for line in lines if np.all(occ.ravel()[line[line != rob.watch]] <= 0.5)]
     assert clear and any((occ.ravel()[line] == 0.5).any() for line in clear)   # through the gap
+    # made for the team every ``last_every`` steps; in between, cells explored since are dropped
+    made, stands, watched = pol._last
+    pol._t = made + pol.last_every - 1
+    ent = pol._maps[0]
+    ent.ravel()[rob.watch] = 0.0                          # the watched cell is explored now
+    nav = pol._nav_space(occ, types.SimpleNamespace(positions=np.array([[0.5, 1.0]])))
+    kept_stands, kept = pol._last_views(nav, occ, np.array([[0.5, 1.0]]))
+    assert pol._last[0] == made and rob.watch in watched and rob.watch not in kept
+    assert set(kept) == set(watched) - {rob.watch} and len(kept_stands) == len(kept)
+    pol._t = made + pol.last_every                        # due: made again from this step's maps
+    pol._last_views(nav, occ, np.array([[0.5, 1.0]]))
+    assert pol._last[0] == made + pol.last_every and rob.watch not in pol._last[2]
     pol, rob, ok, behind = _behind_unseen_gap(view_last=False)
     assert not ok
 
