@@ -20,6 +20,11 @@ cells the segment ``(x0, y0) -> (x1, y1)`` passes through, clipped to the grid:
   A segment running exactly along a grid line belongs to the cells on the side ``floor``
   gives (``y = 2.0`` runs through row 2).
 
+:func:`sees_cell` (numba) is the line-of-sight test built on it that the observable cells
+and the reference policy's last resort share: a segment from a cell's centre to another
+cell's centre or a point a tenth inside one of its corners, within a range, crossing only
+passable cells.
+
 :func:`ray_cells` is the same walk from Python (an ``(k, 2)`` index array), for tests and
 plots. :func:`ray_extent` and :func:`hit_cell` hold the inverse sensor model's geometry, shared
 by the belief and by ``mark_scan``: a ray that hit something is walked to ``margin`` cells
@@ -43,7 +48,12 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["walk_segment", "ray_cells", "ray_extent", "hit_cell", "point_cell", "max_cells"]
+__all__ = ["walk_segment", "sees_cell", "ray_cells", "ray_extent", "hit_cell", "point_cell", "max_cells"]
+
+# the points of a cell a line of sight may end at (grid units from its lower corner): its
+# centre, then a tenth of a cell inside each corner (:func:`sees_cell`)
+_END_X = np.array([0.5, 0.1, 0.9, 0.1, 0.9])
+_END_Y = np.array([0.5, 0.1, 0.1, 0.9, 0.9])
 
 
 def max_cells(shape) -> int:
@@ -142,6 +152,32 @@ def walk_segment(x0, y0, x1, y1, nx, ny, out):  # pragma: no cover - jit
         out[k] = f
         k += 1
     return k
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def sees_cell(si, sj, i, j, passable, nx, ny, r2, buf):  # pragma: no cover - jit
+    """Whether a segment from the centre of cell ``(si, sj)`` to the centre of cell ``(i, j)``,
+    or to a point a tenth of a cell inside one of its corners, at most ``sqrt(r2)`` cells
+    long, crosses only cells ``passable`` holds (flat bool of an ``nx x ny`` grid; ``(i, j)``
+    itself excepted).  ``buf``: a :func:`walk_segment` buffer (:func:`max_cells`)."""
+    goal = i * ny + j
+    for t in range(_END_X.shape[0]):
+        ex = i + _END_X[t]
+        ey = j + _END_Y[t]
+        dx = ex - (si + 0.5)
+        dy = ey - (sj + 0.5)
+        if dx * dx + dy * dy > r2:
+            continue
+        k = walk_segment(si + 0.5, sj + 0.5, ex, ey, nx, ny, buf)
+        clear = True
+        for q in range(k):
+            c = buf[q]
+            if c != goal and not passable[c]:
+                clear = False
+                break
+        if clear:
+            return True
+    return False
 
 
 @numba.njit(cache=True, nogil=True, inline="always")

@@ -65,7 +65,7 @@ import numpy as np
 from numba import njit
 from scipy import ndimage
 
-from ..exploration.raycast import max_cells, walk_segment
+from ..exploration.raycast import max_cells, sees_cell
 from ..tasks import TeamGeometry, TeamPlanner
 from .control import TeammateStop, WallGuard, drive_action
 from .navigation import ConfigurationSpace, carrot, frontier_cells
@@ -677,38 +677,19 @@ def _nearest_view(fi, fj, di, dj, usable, occ, s, lim, out):  # pragma: no cover
 @njit(cache=True, nogil=True)
 def _nearest_view_rays(fi, fj, di, dj, usable, passable, rc, buf, out):  # pragma: no cover - jit
     """For each cell ``(fi, fj)``: the first ``usable`` cell at the offsets ``(di, dj)``
-    (nearest first) whose centre's segment to the cell's centre, or to a point a tenth of a
-    cell inside one of its corners, is at most ``rc`` cells long and crosses only
-    ``passable`` cells (the cell itself excepted; :func:`walk_segment`); ``out`` gets its
-    ``(i, j)`` or stays ``-1``."""
+    (nearest first) that sees it across ``passable`` cells within ``rc`` cells
+    (:func:`~coverage_env.exploration.raycast.sees_cell`); ``out`` gets its ``(i, j)`` or
+    stays ``-1``."""
     nx, ny = usable.shape
     flat = passable.ravel()
-    px = np.array([0.5, 0.1, 0.9, 0.1, 0.9])
-    py = np.array([0.5, 0.1, 0.1, 0.9, 0.9])
     r2 = rc * rc
     for m in range(fi.shape[0]):
         a, b = fi[m], fj[m]
-        goal = a * ny + b
-        found = False
         for q in range(di.shape[0]):
             i, j = a + di[q], b + dj[q]
             if i < 0 or i >= nx or j < 0 or j >= ny or not usable[i, j]:
                 continue
-            for t in range(5):
-                dx = a + px[t] - (i + 0.5)
-                dy = b + py[t] - (j + 0.5)
-                if dx * dx + dy * dy > r2:
-                    continue
-                k = walk_segment(i + 0.5, j + 0.5, a + px[t], b + py[t], nx, ny, buf)
-                clear = True
-                for c in range(k):
-                    if buf[c] != goal and not flat[buf[c]]:
-                        clear = False
-                        break
-                if clear:
-                    found = True
-                    break
-            if found:
+            if sees_cell(i, j, a, b, flat, nx, ny, r2, buf):
                 out[m, 0] = i
                 out[m, 1] = j
                 break

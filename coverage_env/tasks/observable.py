@@ -42,7 +42,7 @@ import numpy as np
 from numba import njit
 from scipy import ndimage
 
-from ..exploration.raycast import max_cells, walk_segment
+from ..exploration.raycast import max_cells, sees_cell
 from .walls import clearance_footprint
 
 __all__ = ["ObservableCells", "observable_cells", "standing_cells"]
@@ -130,9 +130,6 @@ def observable_cells(free, resolution: float, *, body_radius: float, sensor_rang
 def _observable(free, stand, off, rc, buf, out):  # pragma: no cover - jit
     nx, ny = free.shape
     flat = free.ravel()
-    # the points of a cell a segment may end at: its centre, then a tenth inside each corner
-    px = np.array([0.5, 0.1, 0.9, 0.1, 0.9])
-    py = np.array([0.5, 0.1, 0.1, 0.9, 0.9])
     r2 = rc * rc
     for i in range(nx):
         for j in range(ny):
@@ -147,22 +144,7 @@ def _observable(free, stand, off, rc, buf, out):  # pragma: no cover - jit
                 sj = j + off[m, 1]
                 if si < 0 or si >= nx or sj < 0 or sj >= ny or not stand[si, sj]:
                     continue
-                for t in range(5):
-                    ex = i + px[t]
-                    ey = j + py[t]
-                    dx = ex - (si + 0.5)
-                    dy = ey - (sj + 0.5)
-                    if dx * dx + dy * dy > r2:
-                        continue
-                    k = walk_segment(si + 0.5, sj + 0.5, ex, ey, nx, ny, buf)
-                    clear = True
-                    for q in range(k):
-                        if not flat[buf[q]]:
-                            clear = False
-                            break
-                    if clear:
-                        found = True
-                        break
-                if found:
+                if sees_cell(si, sj, i, j, flat, nx, ny, r2, buf):  # (i, j) is free itself
+                    found = True
                     break
             out[i, j] = found
