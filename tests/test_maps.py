@@ -261,6 +261,86 @@ def test_resample_conservative_rule(seed: int, k: int) -> None:
         assert (ix + 1) * k <= 23 and (iy + 1) * k <= 17
 
 
+# ----------------------------------------------------------------------------- cropping
+def _check_crop(m: OccupancyMap, margin: float) -> None:
+    c = m.cropped(margin)
+    k = math.ceil(margin / m.resolution - 1e-9)
+    xs, ys = np.nonzero(m.free)
+    ix0, iy0 = max(0, xs.min() - k), max(0, ys.min() - k)
+    ix1, iy1 = min(m.shape[0], xs.max() + 1 + k), min(m.shape[1], ys.max() + 1 + k)
+    assert c.shape == (ix1 - ix0, iy1 - iy0)
+    assert np.array_equal(c.free, m.free[ix0:ix1, iy0:iy1])        # the free array is the slice
+    assert c.n_free == m.n_free                                      # nothing free is cut
+    assert c.resolution == m.resolution and c.origin[2] == m.origin[2]
+    assert c.name == m.name and c.source == m.source
+    ij = np.stack(np.meshgrid(np.arange(c.shape[0]), np.arange(c.shape[1]), indexing="ij"), -1)
+    w = c.cell_to_world(ij)
+    scale = 1.0 + max(abs(m.origin[0]), abs(m.origin[1])) + max(m.size_m)
+    assert np.allclose(w, m.cell_to_world(ij + [ix0, iy0]), rtol=0, atol=1e-12 * scale)
+    assert np.array_equal(m.world_to_cell(w), ij + [ix0, iy0])     # same cells of the original
+    assert np.array_equal(c.world_to_cell(w), ij)
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 10_000), x0=st.floats(-50, 50), y0=st.floats(-50, 50),
+       yaw=st.floats(-math.pi, math.pi), res=st.sampled_from([0.05, 0.0504, 0.1, 0.25]),
+       margin=st.floats(0, 1.5))
+def test_cropped_keeps_world_positions(seed, x0, y0, yaw, res, margin) -> None:
+    rng = np.random.default_rng(seed)
+    nx, ny = rng.integers(1, 40, 2)
+    f = np.zeros((nx, ny), bool)
+    a, b = sorted(rng.integers(0, nx, 2)), sorted(rng.integers(0, ny, 2))
+    f[a[0]:a[1] + 1, b[0]:b[1] + 1] = rng.random((a[1] - a[0] + 1, b[1] - b[0] + 1)) < 0.3
+    f[a[0], b[0]] = True
+    _check_crop(OccupancyMap(f, res, origin=(x0, y0, yaw), name="r"), margin)
+
+
+def test_cropped_margin_in_cells_and_clipped() -> None:
+    f = np.zeros((20, 10), bool)
+    f[5:8, 4:6] = True
+    m = OccupancyMap(f, 0.1, origin=(1.0, -2.0, 0.0))
+    assert m.cropped(0).shape == (3, 2) and m.cropped(0).origin == pytest.approx((1.5, -1.6, 0.0))
+    assert m.cropped(0.1).shape == (5, 4)
+    assert m.cropped(0.11).shape == (7, 6)                   # a part cell keeps a whole cell
+    assert m.cropped(0.4).shape == (11, 10)                  # clipped in y: no padding
+    big = m.cropped(100.0)
+    assert big.shape == m.shape and big.origin == m.origin
+    assert np.array_equal(big.free, m.free)
+
+
+def test_cropped_rotated_origin_moves_along_the_grid() -> None:
+    f = np.zeros((6, 6), bool)
+    f[2, 3] = True
+    m = OccupancyMap(f, 1.0, origin=(10.0, 20.0, math.pi / 2))   # grid x axis = world +y
+    c = m.cropped(0)
+    assert c.shape == (1, 1)
+    assert c.origin == pytest.approx((10.0 - 3.0, 20.0 + 2.0, math.pi / 2))
+    assert c.cell_to_world(0, 0) == pytest.approx(m.cell_to_world(2, 3))
+
+
+@pytest.mark.parametrize("bad", [-0.1, -1, float("nan"), float("inf"), "1", None, True])
+def test_cropped_bad_margin(bad) -> None:
+    m = OccupancyMap(np.ones((3, 3), bool), 0.1)
+    with pytest.raises(ValueError, match="margin"):
+        m.cropped(bad)
+
+
+def test_cropped_no_free_cell() -> None:
+    m = OccupancyMap(np.zeros((3, 3), bool), 0.1, name="empty")
+    with pytest.raises(ValueError, match="no free cell"):
+        m.cropped(0.5)
+
+
+def test_load_map_crop_margin() -> None:
+    full = load_map("office", cell_size=0.1)
+    c = load_map("office", cell_size=0.1, crop_margin=0.0)   # cropped after resampling
+    d = full.cropped(0.0)
+    assert np.array_equal(c.free, d.free) and c.origin == d.origin
+    assert c.shape == (140, 165) and c.origin == pytest.approx((0.1, 0.1, 0.0))
+    with pytest.raises(ValueError, match="margin"):
+        load_map("office", crop_margin=-1.0)
+
+
 # ----------------------------------------------------------------------------- built-ins
 def test_builtin_maps() -> None:
     assert builtin_maps() == ["lshape", "office"]

@@ -279,6 +279,64 @@ class OccupancyMap:
         free = frac >= min_free_fraction - 1e-12
         return OccupancyMap(free, cell_size, self.origin, name=self.name, source=self.source)
 
+    def cropped(self, margin: float) -> "OccupancyMap":
+        """The map cut to the bounding box of its free cells, grown by ``margin`` metres.
+
+        The box grows by ``ceil(margin / resolution)`` cells on every side (so at least
+        ``margin`` metres of the map around the free space are kept) and is clipped to the
+        grid: nothing is padded beyond the original image. No free cell is cut. Every kept
+        cell keeps its world position: the new ``origin`` is the world position of the kept
+        block's lower-left corner, with the same yaw (a rotated map's origin moves along its
+        own axes). ``name`` and ``source`` are kept.
+
+        Parameters
+        ----------
+        margin : float
+            Metres of map to keep around the free cells' bounding box (>= 0). Pass at least
+            the sensor radius when rays must be able to hit the walls around the free space.
+
+        Returns
+        -------
+        OccupancyMap
+            ``free`` equals ``self.free[ix0:ix1, iy0:iy1]``, and cell ``(i, j)`` of the crop is
+            cell ``(i + ix0, j + iy0)`` of this map.
+
+        Raises
+        ------
+        ValueError
+            ``margin`` negative or not finite, or the map has no free cell.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from coverage_env.maps import OccupancyMap
+        >>> f = np.zeros((10, 8), bool); f[4:6, 3:5] = True
+        >>> m = OccupancyMap(f, 0.5, origin=(1.0, 2.0, 0.0))
+        >>> c = m.cropped(1.0)                      # 1 m = 2 cells around the 2 x 2 free block
+        >>> c.shape, c.origin
+        ((6, 6), (2.0, 2.5, 0.0))
+        >>> bool((c.cell_to_world(2, 2) == m.cell_to_world(4, 3)).all())
+        True
+        """
+        margin = _check_margin(margin)
+        if not self.free.any():
+            raise ValueError(f"cannot crop map {self.name!r}: it has no free cell")
+        k = int(math.ceil(margin / self.resolution - 1e-9)) if margin > 0 else 0
+        xs = np.flatnonzero(self.free.any(axis=1))
+        ys = np.flatnonzero(self.free.any(axis=0))
+        nx, ny = self.shape
+        ix0, ix1 = max(0, int(xs[0]) - k), min(nx, int(xs[-1]) + 1 + k)
+        iy0, iy1 = max(0, int(ys[0]) - k), min(ny, int(ys[-1]) + 1 + k)
+        if (ix0, iy0, ix1, iy1) == (0, 0, nx, ny):
+            return self
+        if ix0 == 0 and iy0 == 0:
+            origin = self.origin
+        else:
+            x, y = self.local_to_world((ix0 * self.resolution, iy0 * self.resolution))
+            origin = (float(x), float(y), self.origin[2])
+        return OccupancyMap(self.free[ix0:ix1, iy0:iy1], self.resolution, origin,
+                            name=self.name, source=self.source)
+
     def free_fraction(self, cell_size: float) -> np.ndarray:
         """Fraction of free area in each coarse cell of width ``cell_size`` (floats in [0, 1])."""
         return _pool_fraction(self.free, float(cell_size) / self.resolution)
@@ -289,6 +347,15 @@ class OccupancyMap:
         padded = np.pad(self.free, 1, constant_values=False)
         d = ndimage.distance_transform_edt(padded)[1:-1, 1:-1]
         return d * self.resolution
+
+
+def _check_margin(margin: Any) -> float:
+    if isinstance(margin, bool) or not isinstance(margin, (int, float, np.integer, np.floating)):
+        raise ValueError(f"margin must be a number of metres >= 0, got {margin!r}")
+    margin = float(margin)
+    if not (math.isfinite(margin) and margin >= 0):
+        raise ValueError(f"margin must be a finite number of metres >= 0, got {margin!r}")
+    return margin
 
 
 def _pair(a: Any, b: Any) -> np.ndarray:
@@ -377,7 +444,8 @@ def builtin_maps() -> list[str]:
 
 def load_map(name_or_path: str | Path, *, keep_largest: bool = False,
              exclude_border: bool = False, cell_size: float | None = None,
-             min_free_fraction: float = 0.5, **overrides: Any) -> OccupancyMap:
+             min_free_fraction: float = 0.5, crop_margin: float | None = None,
+             **overrides: Any) -> OccupancyMap:
     """Load a built-in map by name, a ``map_server`` YAML file, or a folder holding one.
 
     Parameters
@@ -396,6 +464,11 @@ def load_map(name_or_path: str | Path, *, keep_largest: bool = False,
         :meth:`OccupancyMap.resample`.
     min_free_fraction : float
         Passed to :meth:`OccupancyMap.resample`.
+    crop_margin : float, optional
+        If given, cut the map to its free cells' bounding box grown by this many metres
+        (:meth:`OccupancyMap.cropped`), applied last: after ``keep_largest`` and after
+        resampling, so the result equals ``load_map(...).cropped(crop_margin)`` and the
+        planning cells are those of the uncropped map.
     **overrides
         ``negate``, ``occupied_thresh``, ``free_thresh``: replace the YAML's values (see
         :func:`read_map_server`).
@@ -419,7 +492,11 @@ def load_map(name_or_path: str | Path, *, keep_largest: bool = False,
     (284, 333)
     >>> load_map("office", cell_size=0.1).shape
     (142, 167)
+    >>> load_map("office", crop_margin=0.0).shape    # the outer wall goes, the floor stays
+    (280, 329)
     """
+    if crop_margin is not None:
+        crop_margin = _check_margin(crop_margin)
     path = _resolve(name_or_path)
     m = read_map_server(path, **overrides)
     if keep_largest:
@@ -431,6 +508,8 @@ def load_map(name_or_path: str | Path, *, keep_largest: bool = False,
         if not m.free.any():
             raise ValueError(f"{path}: no free cell left after resampling to cell_size={cell_size} "
                              f"with min_free_fraction={min_free_fraction}")
+    if crop_margin is not None:
+        m = m.cropped(crop_margin)
     return m
 
 
