@@ -4,8 +4,9 @@
   and prints the reproduction blob of a failing example; elsewhere the ``dev`` profile
   keeps Hypothesis's random search and prints the blob and seed too.  Choose one with
   ``HYPOTHESIS_PROFILE=ci`` (or ``dev``) to override.
-* Real maps (``../shared/maps`` beside the checkout): :func:`shared_map` skips a test where
-  the folder is absent, but fails it where ``CI`` is set (CI has ``../shared``).
+* Real maps: :func:`shared_map` returns the folder of a real floor plan shipped with the
+  package (``assets/maps/<name>``); they used to live in ``../shared/maps`` beside the
+  checkout, hence the name. A missing folder is a packaging error and fails the test.
 * OpenGL: :data:`IN_CI` is what the render tests read to fail, not skip, without a backend.
 """
 
@@ -17,9 +18,12 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, settings
 
+from coverage_env._assets import assets_dir
+
 IN_CI = os.environ.get("CI", "").strip().lower() not in ("", "0", "false", "no")
 
-SHARED_MAPS = Path(__file__).resolve().parents[1].parent / "shared" / "maps"
+#: The packaged real maps' parent folder (each real map is a subfolder holding one YAML).
+SHARED_MAPS = assets_dir() / "maps"
 
 settings.register_profile(
     "ci", derandomize=True, print_blob=True, deadline=None,
@@ -30,11 +34,14 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci" if IN_CI else "d
 
 
 def shared_map(name: str) -> Path:
-    """Folder of the real map ``name``; skip without it, fail where ``CI`` is set."""
+    """Folder of the packaged real map ``name`` (``willow``, ``intel``, ``levine``, ``stata``).
+
+    It holds one ``map_server`` YAML under the source's file name (e.g.
+    ``willow-2010-02-18-0.10.yaml``), so ``load_map(folder)`` and ``folder / "<name>.yaml"``
+    both work. Fails the test where the folder is missing.
+    """
     folder = SHARED_MAPS / name
     if not folder.is_dir():
-        msg = f"{folder} not present (the real maps live in ../shared/maps beside the checkout)"
-        if IN_CI:
-            pytest.fail(msg + "; CI must have them", pytrace=False)
-        pytest.skip(msg)
+        pytest.fail(f"{folder} not present: the real maps ship in assets/maps/<name>",
+                    pytrace=False)
     return folder

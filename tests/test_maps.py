@@ -343,7 +343,11 @@ def test_load_map_crop_margin() -> None:
 
 # ----------------------------------------------------------------------------- built-ins
 def test_builtin_maps() -> None:
-    assert builtin_maps() == ["lshape", "office"]
+    assert builtin_maps() == ["intel", "levine", "lshape", "office", "stata", "willow"]
+    assert builtin_maps("drawn") == ["lshape", "office"]
+    assert builtin_maps("real") == ["intel", "levine", "stata", "willow"]
+    with pytest.raises(ValueError, match="kind"):
+        builtin_maps("other")
     ls = load_map("lshape")
     assert ls.shape == (200, 200) and ls.resolution == 0.05
     assert not ls.free[80, 100]                   # the L's vertical bar
@@ -388,6 +392,9 @@ REAL = {  # folder: (shape (nx, ny), resolution)
 def test_real_maps_load(name: str) -> None:
     folder = shared_map(name)
     m = load_map(folder)
+    by_name = load_map(name)
+    assert by_name.source == m.source and np.array_equal(by_name.free, m.free)
+    assert by_name.origin == m.origin and by_name.resolution == m.resolution
     shape, res = REAL[name]
     assert m.shape == shape and m.resolution == pytest.approx(res)
     main = m.largest_component()
@@ -407,6 +414,32 @@ def test_real_maps_load(name: str) -> None:
         assert m.origin[2] == pytest.approx(3.14)
         ix, iy = np.argwhere(main.free)[0]
         assert tuple(m.world_to_cell(*m.cell_to_world(ix, iy))) == (ix, iy)
+
+
+def test_real_maps_ship_with_licence_and_attribution() -> None:
+    readme = (assets_dir() / "maps" / "README.md").read_text()
+    for name in REAL:
+        folder = assets_dir() / "maps" / name
+        files = {p.name for p in folder.iterdir()}
+        assert files & {"LICENSE", "licence.txt", "package.xml.LICENSE_SOURCE"}, name
+        (yaml_path,) = folder.glob("*.yaml")
+        assert f"`{name}/`" in readme
+        image = read_map_server(yaml_path).source.parent / yaml_path.read_text().split(
+            "image:")[1].split()[0]
+        assert image.suffix == ".png" and image.is_file()
+
+
+def test_pgm_and_png_read_the_same(tmp_path: Path) -> None:
+    from PIL import Image
+
+    img = np.random.default_rng(3).integers(0, 256, (7, 9)).astype(np.uint8)
+    img[0, 0] = 255
+    _write_pgm(tmp_path / "m.pgm", img)
+    Image.fromarray(img, mode="L").save(tmp_path / "m.png")
+    a = read_map_server(_write_yaml(tmp_path / "a.yaml", image="m.pgm"))
+    b = read_map_server(_write_yaml(tmp_path / "b.yaml", image="m.png"))
+    assert a.n_free > 0 and np.array_equal(a.free, b.free)
+    assert np.array_equal(a.free, ((255.0 - img) / 255.0 < 0.196)[::-1].T)
 
 
 def test_map_copies_the_callers_array() -> None:

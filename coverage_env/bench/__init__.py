@@ -10,8 +10,13 @@ __all__ = ["shared_maps_dir", "one_core"]
 
 
 def shared_maps_dir() -> Path:
-    """``../shared/maps`` relative to the project root (exists next to checkouts here)."""
-    return Path(__file__).resolve().parents[2].parent / "shared" / "maps"
+    """The packaged maps folder: ``<assets>/maps``, whose subfolders ``willow``, ``intel``,
+    ``levine`` and ``stata`` hold the real floor plans (one YAML each, under the source's file
+    name, e.g. ``willow/willow-2010-02-18-0.10.yaml``). They used to be read from
+    ``../shared/maps`` beside the checkout, hence the name."""
+    from .._assets import assets_dir
+
+    return assets_dir() / "maps"
 
 
 def one_core() -> None:

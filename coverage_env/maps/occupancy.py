@@ -21,6 +21,27 @@ Use :meth:`OccupancyMap.cell_to_world` / :meth:`OccupancyMap.world_to_cell` (and
 
 Everything that is not *free* (occupied or unknown) is an obstacle.
 
+Built-in maps
+-------------
+:func:`builtin_maps` lists the maps shipped in the package's ``assets/maps``: the drawn
+``lshape`` and ``office`` (``assets/maps/<name>.yaml``) and the real floor plans ``intel``,
+``levine``, ``stata`` and ``willow`` (``assets/maps/<name>/``, each folder holding one
+``map_server`` YAML, its image and its licence; ``assets/maps/README.md`` gives source,
+licence and attribution). In a wheel the folder is ``coverage_env/assets/maps``; in a source
+checkout or an editable install it is the repository's top-level ``assets/maps``
+(:func:`coverage_env._assets.assets_dir`). Settings the real maps need:
+
+=========  ===========================================================================
+``willow`` ``keep_largest=True`` (laser leaks through windows: spikes and islands)
+``intel``  none (three grey levels only); its 0.05 m resolution is assumed
+``levine`` ``free_thresh=0.1``: its outside is light grey (216, p = 0.153), free under
+           ``map_server``'s default 0.196, and joins the corridors
+``stata``  none; its origin has a yaw of 3.14 (handled by the coordinate methods)
+=========  ===========================================================================
+
+Large mostly-empty grids (Levine is 2048 x 2048 cells, most of them outside the building)
+shrink with :meth:`OccupancyMap.cropped` / ``load_map(..., crop_margin=...)``.
+
 Example
 -------
 >>> from coverage_env.maps import load_map
@@ -29,6 +50,9 @@ Example
 ((200, 200), 0.05)
 >>> bool(m.free[0, 0]), bool(m.free[10, 10])   # wall corner, free floor
 (False, True)
+>>> levine = load_map("levine", free_thresh=0.1, crop_margin=2.0)   # corridors, 2 m around
+>>> levine.shape, levine.resolution
+((732, 509), 0.05)
 """
 
 from __future__ import annotations
@@ -50,6 +74,8 @@ __all__ = [
     "read_map_server",
     "builtin_maps",
     "largest_component",
+    "DRAWN_MAPS",
+    "REAL_MAPS",
 ]
 
 
@@ -430,16 +456,60 @@ def largest_component(free: np.ndarray, exclude_border: bool = False) -> np.ndar
 _DEFAULTS = {"negate": 0, "occupied_thresh": 0.65, "free_thresh": 0.196, "mode": "trinary"}
 
 
-def builtin_maps() -> list[str]:
+#: The drawn built-in maps (``assets/maps/<name>.yaml``, made by ``make_builtin_maps.py``).
+DRAWN_MAPS = ("lshape", "office")
+#: The real floor plans shipped with the package (``assets/maps/<name>/``, one YAML each).
+REAL_MAPS = ("intel", "levine", "stata", "willow")
+
+
+def _folder_yamls(folder: Path) -> list[Path]:
+    return sorted(folder.glob("*.yaml")) + sorted(folder.glob("*.yml"))
+
+
+def _builtin_index() -> dict[str, Path]:
+    """Name -> YAML of every shipped map: ``maps/<name>.yaml`` and ``maps/<name>/<one>.yaml``."""
+    root = assets_dir() / "maps"
+    index = {p.stem: p for p in root.glob("*.yaml")}
+    for d in root.iterdir():
+        if d.is_dir() and d.name not in index:
+            yamls = _folder_yamls(d)
+            if len(yamls) == 1:
+                index[d.name] = yamls[0]
+    return index
+
+
+def builtin_maps(kind: str = "all") -> list[str]:
     """Names of the maps shipped with the package (``load_map(name)`` accepts them).
+
+    Parameters
+    ----------
+    kind : {"all", "drawn", "real"}
+        ``"drawn"``: the maps drawn in code (:data:`DRAWN_MAPS`: ``lshape``, ``office``);
+        ``"real"``: the real floor plans (:data:`REAL_MAPS`: Intel lab, Levine Hall, MIT Stata
+        basement, Willow Garage; see ``assets/maps/README.md`` for sources and licences);
+        ``"all"``: both.
+
+    Returns
+    -------
+    list of str
+        Sorted names.
 
     Examples
     --------
     >>> from coverage_env.maps import builtin_maps
     >>> builtin_maps()
+    ['intel', 'levine', 'lshape', 'office', 'stata', 'willow']
+    >>> builtin_maps("drawn")
     ['lshape', 'office']
     """
-    return sorted(p.stem for p in (assets_dir() / "maps").glob("*.yaml"))
+    if kind not in ("all", "drawn", "real"):
+        raise ValueError(f"kind must be 'all', 'drawn' or 'real', got {kind!r}")
+    names = sorted(_builtin_index())
+    if kind == "drawn":
+        return [n for n in names if n in DRAWN_MAPS]
+    if kind == "real":
+        return [n for n in names if n in REAL_MAPS]
+    return names
 
 
 def load_map(name_or_path: str | Path, *, keep_largest: bool = False,
@@ -451,8 +521,10 @@ def load_map(name_or_path: str | Path, *, keep_largest: bool = False,
     Parameters
     ----------
     name_or_path : str or pathlib.Path
-        ``"lshape"`` or ``"office"`` (see :func:`builtin_maps`), a path to a YAML file, or a
-        directory containing exactly one ``*.yaml``.
+        A built-in name (see :func:`builtin_maps`: ``"lshape"``, ``"office"``, and the real
+        floor plans ``"intel"``, ``"levine"``, ``"stata"``, ``"willow"``), a path to a YAML
+        file, or a directory containing exactly one ``*.yaml``. A name that is also an
+        existing path in the working directory is read as the path.
     keep_largest : bool
         Keep only the largest free component (see :func:`largest_component`), applied at full
         resolution before any resampling.
@@ -516,13 +588,13 @@ def load_map(name_or_path: str | Path, *, keep_largest: bool = False,
 def _resolve(name_or_path: str | Path) -> Path:
     p = Path(name_or_path)
     if isinstance(name_or_path, str) and p.suffix == "" and not p.exists() and "/" not in name_or_path:
-        cand = assets_dir() / "maps" / f"{name_or_path}.yaml"
-        if cand.is_file():
-            return cand
+        index = _builtin_index()
+        if name_or_path in index:
+            return index[name_or_path]
         raise FileNotFoundError(f"no built-in map named {name_or_path!r} (available: "
-                                f"{', '.join(builtin_maps())}) and no such file")
+                                f"{', '.join(sorted(index))}) and no such file")
     if p.is_dir():
-        yamls = sorted(p.glob("*.yaml")) + sorted(p.glob("*.yml"))
+        yamls = _folder_yamls(p)
         if len(yamls) != 1:
             raise FileNotFoundError(f"{p}: expected exactly one map YAML in the folder, "
                                     f"found {len(yamls)}")
