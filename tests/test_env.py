@@ -135,7 +135,7 @@ def test_observed_maps_kept_at_changed_cells_equal_a_full_rebuild(office):
     maps = obs["robot_1"]["maps"]
     np.testing.assert_array_equal(maps[..., 0], ent)
     np.testing.assert_array_equal(maps[..., 1], occ)
-    assert maps[..., 2].sum() == 1.0
+    assert maps[..., 2].sum() == office.n  # every robot's cell (robots are far apart at start)
 
 
 def test_infos_same_numeric_keys_and_reward_terms_add_up():
@@ -146,6 +146,7 @@ def test_infos_same_numeric_keys_and_reward_terms_add_up():
         assert all(isinstance(v, float) for v in infos[a].values())
     rng = np.random.default_rng(0)
     H0 = infos["robot_0"]["H"]
+    gap = max(H0 - infos["robot_0"]["H_ref"], 0.05 * H0)
     total = 0.0
     while env.agents:
         obs, rew, term, trunc, infos = env.step(_random_actions(env, rng))
@@ -156,8 +157,8 @@ def test_infos_same_numeric_keys_and_reward_terms_add_up():
             team_contacts = sum(infos[b]["collisions"] for b in infos)
             assert i["reward_collision"] == pytest.approx(-0.01 * team_contacts)
         total += sum(infos[a]["reward_coverage"] for a in infos) / len(infos)
-    # the coverage terms telescope: an episode's rewards sum to 1 - H_T / H_0
-    assert total == pytest.approx(1 - infos["robot_0"]["H"] / H0, rel=1e-9)
+    # the coverage terms telescope: an episode's rewards sum to (H_0 - H_T) / G
+    assert total == pytest.approx((H0 - infos["robot_0"]["H"]) / gap, rel=1e-9)
     assert trunc["robot_0"] and not term["robot_0"]
 
 
@@ -174,7 +175,8 @@ def test_spaces_are_cached_and_observations_conform():
             assert obs["robot_0"]["maps"][16, 16, 2] == 1.0
         if layout == "global":
             m = obs["robot_2"]["maps"]
-            assert m[..., 2].sum() == 1.0                        # its own cell
+            assert m[..., 2].sum() == env.n                       # the team's cells
+            assert m is obs["robot_0"]["maps"] and not m.flags.writeable  # one shared read-only copy
             assert np.array_equal(m[..., 1] > 0.5, ~env.grid.free)  # the known map
         assert env.state_space.contains(env.state())
 

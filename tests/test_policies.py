@@ -86,23 +86,27 @@ def test_office_coverage_comes_to_rest(seed):
 
 def test_policy_needs_no_simulator_and_shares_the_envs_tessellation():
     env = coverage_env.parallel_env("office_exploration", max_cycles=30)
-    static = types.SimpleNamespace(scenario=env.scenario, grid=env.grid, possible_agents=env.possible_agents,
-                                   max_linear=env.max_linear, max_angular=env.max_angular,
-                                   body_radius=env.body_radius, control_dt=env.control_dt)
-    policy = GeodesicLloydPolicy(static)      # no sim, belief or planner: observations only
+    static = dict(scenario=env.scenario, grid=env.grid, possible_agents=env.possible_agents,
+                  max_linear=env.max_linear, max_angular=env.max_angular,
+                  body_radius=env.body_radius, control_dt=env.control_dt)
+    # no sim, belief or planner: observations only
+    alone = GeodesicLloydPolicy(types.SimpleNamespace(**static))
+    # the env's planner given: its cache is shared
+    shared = GeodesicLloydPolicy(types.SimpleNamespace(**static, planner=env.planner))
+    assert shared.planner is env.planner and alone.planner is not env.planner
     obs, _ = env.reset(seed=4)
-    policy.reset()
+    alone.reset()
+    shared.reset()
     for _ in range(10):
-        obs, *_ = env.step(policy(obs))
-    policy(obs)
+        obs, *_ = env.step(shared(obs))
+    shared(obs)
     # computed once per step: the policy found the env's geometry of this step in the cache
-    assert policy.last_geometry is env.geometry
+    assert shared.last_geometry is env.geometry
     # and a cold computation from the observations alone gives the same tessellation
-    TeamPlanner._last = None
-    policy(obs)
-    assert policy.last_geometry is not env.geometry
-    np.testing.assert_array_equal(policy.last_geometry.tess.owner, env.geometry.tess.owner)
-    assert policy.last_geometry.H == env.geometry.H
+    alone(obs)
+    assert alone.last_geometry is not env.geometry
+    np.testing.assert_array_equal(alone.last_geometry.tess.owner, env.geometry.tess.owner)
+    assert alone.last_geometry.H == env.geometry.H
 
 
 def test_external_robot_gets_no_action_and_the_room_keeper_stays_in_its_room():

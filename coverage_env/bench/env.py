@@ -1,6 +1,10 @@
-"""Env benchmark: steps per second of ``env.step`` + the reference policy, with a breakdown.
+"""Env benchmark: steps per second of ``env.step`` with random actions and with the reference
+policy, side by side, with a breakdown.
 
 ``python -m coverage_env.bench env [--quick] [--steps N]``
+
+What a learner gets: every rate is on one core (compiled kernels on one thread), so a
+vector of ``k`` env processes on ``k`` cores runs about ``k`` times the random-action rate.
 
 The env's own methods are wrapped with timers (nothing is re-implemented here), so the
 breakdown is the real code path: physics (``MultiRobotSim.step``), lidar
@@ -10,8 +14,10 @@ tessellation it shares with the env is found in the cache, so it is not counted 
 Robots driven from outside the team (``office_exploration_heterogeneous``'s robot 0) get the
 shipped scripted stand-in (:class:`~coverage_env.policies.RoomKeeper`), timed as policy.
 The headline case runs three times and prints the median run's breakdown with the range of
-the rates (one run with ``--quick``).  Then how the rate grows with the map (office, Willow and Levine from ``../shared/maps``
-when present) and with the team (2 to 32 robots).  No rendering.  It prints; it asserts
+the rates (one run with ``--quick``).  Then, side by side, random actions against the
+reference policy on the office at the paper's grid and at 0.1 m, the coverage scenarios and
+the four packaged real floor plans at 0.2 m (not with ``--quick``), with each reset's time;
+then how the rate grows with the team (2 to 32 robots).  No rendering.  It prints; it asserts
 nothing.
 """
 
@@ -21,7 +27,7 @@ import argparse
 import time
 from collections import defaultdict
 
-from . import one_core, shared_maps_dir
+from . import one_core
 
 __all__ = ["main", "measure"]
 
@@ -60,24 +66,40 @@ class _Timers:
 
 
 def measure(scenario: str = "office_exploration", steps: int = 200, seed: int = 0, warmup: int = 20,
-            **overrides) -> dict:
-    """Run ``steps`` steps (after ``warmup``) and return ms per step, in all and per part."""
+            policy: str = "reference", **overrides) -> dict:
+    """Run ``steps`` steps (after ``warmup``) and return ms per step, in all and per part.
+
+    ``policy``: ``"reference"`` (the geodesic-Lloyd policy) or ``"random"`` (uniform actions
+    from a generator seeded with ``seed``: the env's own cost, what a learner's rollout pays)."""
+    import numpy as np
+
     import coverage_env
     from coverage_env.policies import GeodesicLloydPolicy, RoomKeeper
 
+    if policy not in ("reference", "random"):
+        raise ValueError(f"policy must be 'reference' or 'random', got {policy!r}")
     overrides.setdefault("max_cycles", steps + warmup + 1)
     env = coverage_env.parallel_env(scenario, **overrides)
-    policy = GeodesicLloydPolicy(env)
+    if policy == "random":
+        rng = np.random.default_rng(seed)
+
+        def ref(o):
+            return {a: rng.uniform(-1.0, 1.0, 2).astype(np.float32) for a in o}
+    else:
+        ref = GeodesicLloydPolicy(env)
     # robots driven from outside the team (the heterogeneous scenario's robot 0): the shipped
     # scripted stand-in, timed with the policy
     keepers = [RoomKeeper(env, robot=k) for k in env.scenario.external]
+    t_reset = time.perf_counter()
     obs, _ = env.reset(seed=seed)
-    policy.reset()
+    t_reset = time.perf_counter() - t_reset
+    if policy == "reference":
+        ref.reset()
     for kp in keepers:
         kp.reset(obs)
 
     def act(o):
-        a = policy(o)
+        a = ref(o)
         for kp in keepers:
             a.update(kp(o))
         return a
@@ -110,9 +132,26 @@ def measure(scenario: str = "office_exploration", steps: int = 200, seed: int = 
     parts["policy"] = 1e3 * t_policy / n
     parts["other env"] = 1e3 * wall / n - sum(v for k, v in parts.items() if k != "  the sweep")
     out = {"scenario": scenario, "steps": n, "ms_per_step": 1e3 * wall / n, "steps_per_s": n / wall,
-           "parts": parts, "grid": env.grid.shape, "robots": env.n}
+           "parts": parts, "grid": env.grid.shape, "robots": env.n, "reset_s": t_reset}
     env.close()
     return out
+
+
+#: real floor plans at the 0.2 m planning grid, with the map loading each needs
+REAL_MAPS = {"willow": {}, "intel": {}, "levine": {"free_thresh": 0.1}, "stata": {}}
+
+
+def _cases(quick: bool) -> list[tuple[str, str, dict]]:
+    """(label, scenario, overrides) of the side-by-side table."""
+    cases = [("office_exploration (0.05 m, paper's grid)", "office_exploration", {}),
+             ("office_exploration (0.1 m)", "office_exploration", {"cell_size": 0.1}),
+             ("l_shape_coverage", "l_shape_coverage", {}),
+             ("office_coverage", "office_coverage", {})]
+    if quick:
+        return cases
+    for name, kw in REAL_MAPS.items():
+        cases.append((f"{name} exploration (0.2 m)", "office_exploration", {"map": name, "cell_size": 0.2, **kw}))
+    return cases
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -138,21 +177,18 @@ def main(argv: list[str] | None = None) -> None:
     h = measure("office_exploration_heterogeneous", steps=steps)
     print(f"  office_exploration_heterogeneous (power cells, robot 0 scripted): {h['ms_per_step']:.2f} ms/step "
           f"= {h['steps_per_s']:.0f} steps/s, tessellation {h['parts']['tessellation']:.2f} ms")
-    print("\nscaling with the map (4 robots):")
-    print(f"  {'map':<34} {'grid':>11} {'ms/step':>8} {'steps/s':>8} {'tessellation':>12}")
-    cases = [("office (0.05 m)", "office", {}), ("office (0.1 m)", "office", {"cell_size": 0.1})]
-    maps = shared_maps_dir()
-    if not args.quick and maps.is_dir():
-        cases += [("willow (0.2 m)", str(maps / "willow" / "willow-2010-02-18-0.10.yaml"), {"cell_size": 0.2}),
-                  ("levine (0.2 m)", str(maps / "levine" / "levine.yaml"), {"cell_size": 0.2})]
-    for label, m, kw in cases:
+    print("\nrandom actions against the reference policy (steps/s on one core; reset in s):")
+    print(f"  {'case':<40} {'grid':>9} {'random':>7} {'reference':>9} {'tess. ms':>8} {'reset':>6}")
+    for label, name, kw in _cases(args.quick):
         try:
-            r = measure("office_exploration", steps=steps, map=m, **kw)
+            rr = measure(name, steps=steps, policy="random", **kw)
+            rp = measure(name, steps=steps, **kw)
         except Exception as exc:  # a benchmark must not die on a data problem
-            print(f"  {label:<34} skipped: {exc}")
+            print(f"  {label:<40} skipped: {exc}")
             continue
-        g = f"{r['grid'][0]}x{r['grid'][1]}"
-        print(f"  {label:<34} {g:>11} {r['ms_per_step']:>8.2f} {r['steps_per_s']:>8.0f} {r['parts']['tessellation']:>12.2f}")
+        g = f"{rp['grid'][0]}x{rp['grid'][1]}"
+        print(f"  {label:<40} {g:>9} {rr['steps_per_s']:>7.0f} {rp['steps_per_s']:>9.0f} "
+              f"{rp['parts']['tessellation']:>8.2f} {rr['reset_s']:>6.2f}")
     print("\nscaling with the team (office, 0.05 m):")
     print(f"  {'robots':>6} {'ms/step':>8} {'steps/s':>8} {'physics':>8} {'lidar':>6} {'belief':>7} {'tess.':>6} {'policy':>7}")
     for n in (2, 4, 8) if args.quick else (2, 4, 8, 16, 32):

@@ -13,8 +13,8 @@ version (PettingZoo's ``parallel_to_aec``).
 ((200, 200, 3), dtype('float32'))
 >>> actions = {a: env.action_space(a).sample() for a in env.agents}
 >>> obs, rewards, terms, truncs, infos = env.step(actions)
->>> sorted(infos["robot_0"])[:4]
-['H', 'H_k', 'at_rest', 'collisions']
+>>> sorted(infos["robot_0"])[:6]
+['H', 'H_0', 'H_grid', 'H_k', 'H_ref', 'at_rest']
 
 Agents
     ``robot_0 ... robot_{n-1}``, a fixed set that ends together (termination or truncation
@@ -30,23 +30,49 @@ Observation (``obs_layout="global"``, a ``Dict``; every leaf float32)
     ``maps``: ``(nx, ny, 3)`` image of the planning grid, x first (``[ix, iy]``, ``iy = 0`` the
     bottom row), channels: 0 the team's entropy / ln 2 (0 on coverage tasks, whose map is
     known), 1 the occupancy probability (the known map 0 / 1 on coverage tasks, the team's
-    belief on exploration tasks), 2 this robot's own cell (1 there, else 0).
+    belief on exploration tasks), 2 the robots' cells (1 at each robot's cell, else 0).  In
+    this layout ``maps`` is one read-only array a step, the same object for every agent (a
+    new one each step, so an observation kept stays as it was).
     ``pose``: own world ``(x, y, yaw)``.  ``positions``: ``(n, 2)`` world positions of all
     robots, in index order.  ``radii``: ``(n,)`` sensor radii (m).
+    ``agent_id``: ``(n,)`` one-hot of this robot's index (for a shared-parameter policy).
+    ``teammates``: ``(n - 1, 3)``: each other robot's ``(dx, dy, dyaw)`` in this robot's
+    frame (x ahead, y to its left, m; ``dyaw`` in ``[-pi, pi)``), in index order without
+    itself.
     ``obs_layout="egocentric"``: ``maps`` is a ``window x window`` crop centred on the robot's
-    cell (outside the grid: entropy 0, occupancy 1).  ``obs_layout="flat"``: the global Dict
+    cell, north up (the grid's axes: cells are copied, never resampled, and the heading is
+    in ``pose``); outside the grid entropy 0, occupancy 1; channel 2 marks the robots inside
+    the window (this robot at the centre).  ``obs_layout="flat"``: the global Dict
     flattened into one ``Box`` by ``gymnasium.spaces.flatten`` (keys in sorted order).
     ``state()``: entropy / ln 2 and occupancy of the whole grid, raveled, then all poses.
 
 Reward
-    One team reward, copied to every agent: ``(H_{t-1} - H_t) / H_0`` plus
-    ``collision_penalty`` times the robots in contact (default 0), so an episode's rewards
-    sum to ``1 - H_T / H_0``.  On exploration tasks ``H`` is not monotone: it drops as space
-    is explored, rises as the last unexplored cells are far away, then collapses; rewards
-    are negative in between.
+    One team reward, copied to every agent:
+
+    ``r_t = (H_{t-1} - H_t) / G + collision_penalty * (robots in contact)``,
+    ``G = max(H_0 - H_ref, MIN_GAP * H_0)``
+
+    so an episode's coverage terms sum to ``(H_0 - H_T) / G``: 1 when the team ends where the
+    reference descent ends, above 1 if it finds a better configuration.  ``H`` is the
+    coverage functional over the **scored cells**: on coverage tasks the known map's free
+    cells (eq. 1, ``phi = 1``); on exploration tasks the observable floor
+    (``env.truth_observable``), the cells a robot could ever see.  The paper's functional
+    over the whole planning grid is ``H_grid`` in the infos: on exploration it also
+    integrates the wall interiors and the outside of the building, which are never seen,
+    keep their unexplored density and dominate it at the end of a complete exploration (so
+    it rises while exploration completes); it is reported, not rewarded.  ``H_ref``: on
+    coverage tasks the functional where the geometry core's point-robot Lloyd descent
+    (:meth:`TeamPlanner.descent_H <coverage_env.tasks.TeamPlanner.descent_H>`, 300 steps)
+    ends from the start poses, computed at reset; on exploration tasks 0 (a fully explored
+    floor's ``H`` is ``eps_phi``-small), so the return is ``1 - H_T / H_0``.  ``MIN_GAP``
+    (0.05) bounds the rewards of a start already at the optimum.  On exploration tasks ``H``
+    need not fall at every step (the last unexplored cells grow farther away), so some
+    rewards are negative.
 
 Infos (per agent; the same float keys at reset and at every step)
-    ``H``, ``H_k`` (this robot's cell term), ``explored_fraction`` (of the observable floor
+    ``H``, ``H_k`` (this robot's cell term), both over the scored cells; ``H_grid`` (the
+    paper's whole-grid value), ``H_0``, ``H_ref`` (the reward's reference, above);
+    ``explored_fraction`` (of the observable floor
     cells, ``env.truth_observable``: the truly free cells a robot's lidar can cross from where
     its body fits, :mod:`coverage_env.tasks.observable`; entropy below ``tau``; 1 on coverage
     tasks), ``collisions`` (this robot touches a wall or a robot, 0/1), ``collisions_total``,
@@ -81,7 +107,9 @@ Seeding and pickling
 Static description (what a policy may read besides observations)
     ``scenario``, ``grid`` (the planning grid: shape, resolution, origin), ``possible_agents``,
     ``max_linear`` / ``max_angular`` (per robot), ``body_radius`` (m), ``control_dt`` (s per
-    step).  The reference policy reads nothing else of the env.
+    step), ``planner`` (the :class:`~coverage_env.tasks.TeamPlanner` of the observed maps, whose
+    one-entry cache a policy built on this env may share).  The reference policy reads
+    nothing else of the env (and ``state()`` in the layouts without whole-grid maps).
 """
 
 from __future__ import annotations
@@ -103,13 +131,18 @@ from ..tasks import Scenario, TeamGeometry, TeamPlanner, get_scenario
 from ..tasks.observable import ObservableCells
 from ..tasks.walls import RestMonitor
 
-__all__ = ["CoverageParallelEnv", "INFO_KEYS"]
+__all__ = ["CoverageParallelEnv", "INFO_KEYS", "MIN_GAP"]
 
 LN2 = math.log(2.0)
 
 #: The info keys of every agent, at reset and at every step (all floats).
-INFO_KEYS = ("H", "H_k", "explored_fraction", "collisions", "collisions_total", "reward_coverage",
-             "reward_collision", "speed_ref", "rest_speed", "at_rest", "sim_failure", "step")
+INFO_KEYS = ("H", "H_k", "H_grid", "H_0", "H_ref", "explored_fraction", "collisions", "collisions_total",
+             "reward_coverage", "reward_collision", "speed_ref", "rest_speed", "at_rest", "sim_failure",
+             "step")
+
+#: The smallest normaliser of the coverage reward, as a share of ``H_0``: a start already at
+#: (or next to) the descent's optimum would otherwise divide by (nearly) zero.
+MIN_GAP = 0.05
 
 
 class CoverageParallelEnv(ParallelEnv):
@@ -137,7 +170,10 @@ class CoverageParallelEnv(ParallelEnv):
         self._init_args = (scenario, render_mode, overrides)
         s = self.spec_
         extra = {} if s.free_thresh is None else {"free_thresh": s.free_thresh}
-        occ = load_map(s.map, keep_largest=True, exclude_border=s.exclude_border, **extra)
+        # the planning grid covers the floor, not the image: cut to the floor's bounding box
+        # grown by the longest sensor range (a lidar sees nothing farther out)
+        occ = load_map(s.map, keep_largest=True, exclude_border=s.exclude_border,
+                       crop_margin=max(s.radii()), **extra)
         coarse = s.cell_size is not None and s.cell_size > occ.resolution * (1 + 1e-9)
         config = SceneConfig(wall_cell_size=s.cell_size if coarse else None,
                              exclude_border=s.exclude_border)
@@ -212,7 +248,13 @@ class CoverageParallelEnv(ParallelEnv):
                           np.array([hi[0], hi[1], np.pi], np.float32), dtype=np.float32)
         pos = spaces.Box(np.tile(lo, (self.n, 1)), np.tile(hi, (self.n, 1)), dtype=np.float32)
         radii = spaces.Box(0.0, np.float32(1e3), (self.n,), np.float32)
-        self._dict_space = spaces.Dict({"maps": maps, "pose": pose, "positions": pos, "radii": radii})
+        agent_id = spaces.Box(0.0, 1.0, (self.n,), np.float32)
+        reach = np.float32(np.linalg.norm(hi.astype(np.float64) - lo))
+        mates_lo = np.tile(np.array([-reach, -reach, -np.pi], np.float32), (self.n - 1, 1))
+        teammates = spaces.Box(mates_lo, -mates_lo, (self.n - 1, 3), np.float32)
+        self._dict_space = spaces.Dict({"maps": maps, "pose": pose, "positions": pos, "radii": radii,
+                                        "agent_id": agent_id, "teammates": teammates})
+        self._eye = np.eye(self.n, dtype=np.float32)
         self._obs_space = (spaces.flatten_space(self._dict_space) if s.obs_layout == "flat"
                            else self._dict_space)
         self._act_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
@@ -272,8 +314,14 @@ class CoverageParallelEnv(ParallelEnv):
         geo = self._geometry()
         self._rest.reset()
         at_rest = self._rest.update(geo.velocity, geo.positions, self._occ32)
-        self._H0 = max(geo.H, 1e-300)
-        self._H_prev = geo.H
+        H0 = self._H
+        self._H0 = max(H0, 1e-300)
+        # the reward's reference: the functional the point-robot descent reaches from the
+        # starts (coverage), 0 on exploration (a fully explored floor's H is eps_phi-small)
+        self._H_ref = self.planner.descent_H(self._positions32()) if not self.exploration else 0.0
+        gap = H0 - self._H_ref
+        self._gap = gap if (math.isfinite(gap) and gap >= MIN_GAP * self._H0) else MIN_GAP * self._H0
+        self._H_prev = H0
         contacts = self.sim.contacts()
         info = self._infos(geo, contacts, 0.0, np.zeros(self.n), at_rest=at_rest)
         return self._observations(), info
@@ -299,8 +347,8 @@ class CoverageParallelEnv(ParallelEnv):
                     del tr[:100]
             geo = self._geometry()
             contacts = self.sim.contacts()
-            r_cov = (self._H_prev - geo.H) / self._H0 + 0.0
-            self._H_prev = geo.H
+            r_cov = (self._H_prev - self._H) / self._gap + 0.0
+            self._H_prev = self._H
         self._collisions_total += contacts
         r_col = -self.spec_.collision_penalty * float(contacts.sum()) + 0.0  # no -0.0
         at_rest = self._rest.update(geo.velocity, geo.positions, self._occ32)
@@ -375,9 +423,14 @@ class CoverageParallelEnv(ParallelEnv):
         return self._poses32()[:, :2]
 
     def _geometry(self) -> TeamGeometry:
+        """This step's tessellation (from the observed maps) and the functional the reward
+        scores: ``H`` / ``H_k`` over the scored cells (the observable floor on exploration
+        tasks), ``H_grid`` over the whole space (the paper's value)."""
         ent, occ = self._ent32, self._occ32
-        geo = self.planner(self._positions32(), ent, occ) if self.exploration else self.planner(self._positions32())
+        pos = self._positions32()
+        geo = self.planner(pos, ent, occ) if self.exploration else self.planner(pos)
         self.geometry = geo
+        self._H, self._H_k = self.planner.scored(geo, self.truth_observable if self.exploration else None)
         return geo
 
     def _explored(self) -> float:
@@ -399,22 +452,45 @@ class CoverageParallelEnv(ParallelEnv):
         cells = self.grid.world_to_cell(pos32[:, 0], pos32[:, 1])
         cells = np.clip(np.asarray(cells).reshape(-1, 2), 0, np.array(self.grid.shape) - 1)
         shared = self._shared
+        ci, cj = cells[:, 0], cells[:, 1]
+        team_maps = None
+        if s.obs_layout != "egocentric":
+            # one copy a step, shared by every agent and read-only: channel 2 marks the team
+            team_maps = shared.copy()
+            team_maps[ci, cj, 2] = 1.0
+            team_maps.setflags(write=False)
+        mates = self._teammates(poses32)
         out = {}
         for a in self.agents:
             k = self._index[a]
-            ci, cj = int(cells[k, 0]), int(cells[k, 1])
-            if s.obs_layout == "egocentric":
-                maps = self._window(shared, ci, cj)
-                maps[s.window // 2, s.window // 2, 2] = 1.0
+            if team_maps is None:
+                maps = self._window(shared, int(ci[k]), int(cj[k]), cells)
             else:
-                maps = shared.copy()
-                maps[ci, cj, 2] = 1.0
-            o = {"maps": maps, "pose": poses32[k].copy(),
-                 "positions": pos32.copy(), "radii": self.radii.copy()}
+                maps = team_maps
+            o = {"maps": maps, "pose": poses32[k].copy(), "positions": pos32.copy(),
+                 "radii": self.radii.copy(), "agent_id": self._eye[k].copy(), "teammates": mates[k]}
             out[a] = spaces.flatten(self._dict_space, o).astype(np.float32) if s.obs_layout == "flat" else o
         return out
 
-    def _window(self, shared: np.ndarray, ci: int, cj: int) -> np.ndarray:
+    def _teammates(self, poses32: np.ndarray) -> np.ndarray:
+        """``(n, n-1, 3)``: for each robot, every other robot's ``(dx, dy, dyaw)`` in its
+        frame (x ahead, y to the left), in index order without itself; ``dyaw`` wrapped into
+        ``[-pi, pi)``."""
+        p = poses32.astype(np.float64)
+        n = self.n
+        d = p[None, :, :] - p[:, None, :]              # [k, j] = pose_j - pose_k
+        c, sn = np.cos(p[:, 2])[:, None], np.sin(p[:, 2])[:, None]
+        out = np.empty((n, n, 3))
+        out[..., 0] = c * d[..., 0] + sn * d[..., 1]
+        out[..., 1] = -sn * d[..., 0] + c * d[..., 1]
+        out[..., 2] = (d[..., 2] + np.pi) % (2 * np.pi) - np.pi
+        keep = ~np.eye(n, dtype=bool)
+        return out[keep].reshape(n, n - 1, 3).astype(np.float32)
+
+    def _window(self, shared: np.ndarray, ci: int, cj: int, cells: np.ndarray) -> np.ndarray:
+        """The ``window`` x ``window`` crop centred on cell ``(ci, cj)``, north up (grid
+        axes, no resampling): outside the grid entropy 0 and occupancy 1; channel 2 marks
+        the robots' cells inside it (this robot's is the centre)."""
         w = self.spec_.window
         h = w // 2
         out = np.zeros((w, w, 3), np.float32)
@@ -425,6 +501,9 @@ class CoverageParallelEnv(ParallelEnv):
         ex, ey = min(nx, x0 + w), min(ny, y0 + w)
         out[sx - x0:ex - x0, sy - y0:ey - y0] = shared[sx:ex, sy:ey]
         out[..., 2] = 0.0
+        wi, wj = cells[:, 0] - x0, cells[:, 1] - y0
+        inside = (wi >= 0) & (wi < w) & (wj >= 0) & (wj < w)
+        out[wi[inside], wj[inside], 2] = 1.0
         return out
 
     def _infos(self, geo: TeamGeometry, contacts, r_cov: float, r_col: np.ndarray, at_rest: bool) -> dict:
@@ -434,7 +513,8 @@ class CoverageParallelEnv(ParallelEnv):
         for a in self.possible_agents if not self.agents else self.agents:
             k = self._index[a]
             infos[a] = {
-                "H": float(geo.H), "H_k": float(geo.H_k[k]), "explored_fraction": float(explored),
+                "H": float(self._H), "H_k": float(self._H_k[k]), "H_grid": float(geo.H),
+                "H_0": float(self._H0), "H_ref": float(self._H_ref), "explored_fraction": float(explored),
                 "collisions": float(contacts[k]), "collisions_total": float(self._collisions_total[k]),
                 "reward_coverage": float(r_cov), "reward_collision": float(r_col[k]),
                 "speed_ref": float(speed[k]), "rest_speed": float(self._rest.speed[k]),

@@ -38,7 +38,11 @@
 
 It reads observations only (the ``global`` layout's maps, positions and poses) plus the
 env's static description (grid geometry, robot limits, the scenario's parameters), never
-the simulator.  Robots the scenario marks ``external`` get no action from it.
+the simulator.  In the ``egocentric`` and ``flat`` layouts, whose observations lack the
+whole-grid maps, it reads the same values from ``env.state()``: a centralised, privileged
+reference, which gives the same actions as in the ``global`` layout for the same seed.  It
+shares the env's :class:`~coverage_env.tasks.TeamPlanner` (``env.planner``), whose cache
+then holds the step's tessellation the env computed for its reward.  Robots the scenario marks ``external`` get no action from it.
 
 Examples
 --------
@@ -165,12 +169,17 @@ class GeodesicLloydPolicy:
         self.shape = grid.shape
         self.h = float(grid.resolution)
         self._known_free = None if self.exploration else grid.free.copy()
-        self.planner = TeamPlanner(grid.shape, grid.resolution, grid.origin, task=s.task,
-                                   free=self._known_free, radii=s.radii(), tau=s.tau,
-                                   eps_phi=s.eps_phi, eps_zeta=s.eps_zeta,
-                                   occupied_threshold=s.occupied_threshold)
-        if s.obs_layout != "global":
-            raise ValueError("GeodesicLloydPolicy reads whole-grid maps: use obs_layout='global'")
+        planner = TeamPlanner(grid.shape, grid.resolution, grid.origin, task=s.task,
+                              free=self._known_free, radii=s.radii(), tau=s.tau,
+                              eps_phi=s.eps_phi, eps_zeta=s.eps_zeta,
+                              occupied_threshold=s.occupied_threshold)
+        # the env's planner, when it computes the same geometry: its one-entry cache then
+        # holds this step's tessellation, which the env made for its reward
+        shared = getattr(env, "planner", None)
+        self.planner = shared if planner.compatible(shared) else planner
+        # layouts without the whole-grid maps: read them from env.state() (privileged)
+        self._env = env if s.obs_layout != "global" else None
+        self._n_cells = int(grid.shape[0] * grid.shape[1])
         self.max_linear = np.asarray(env.max_linear, float)
         self.max_angular = np.asarray(env.max_angular, float)
         self.guard = WallGuard(grid.shape, grid.resolution, env.body_radius)
@@ -216,10 +225,8 @@ class GeodesicLloydPolicy:
         """Actions for the team's agents present in ``observations`` (external robots excluded)."""
         if not observations:
             return {}
-        any_obs = next(iter(observations.values()))
-        maps = any_obs["maps"]
-        positions = np.asarray(any_obs["positions"])
-        ent, occ = maps[..., 0], maps[..., 1]
+        ent, occ, poses = self._read(observations)
+        positions = poses[:, :2]
         geo = self.planner(positions, ent, occ) if self.exploration else self.planner(positions)
         self.last_geometry = geo
         self._t += 1
@@ -232,7 +239,7 @@ class GeodesicLloydPolicy:
             if a not in observations:
                 continue
             k = self.agents.index(a)
-            pose = np.asarray(observations[a]["pose"], float)
+            pose = poses[k].astype(float)
             p = geo.positions[k]
             rob = self._robots[a]
             rob.history.append(p.copy())
@@ -255,6 +262,23 @@ class GeodesicLloydPolicy:
                                       self.max_angular[k], stop=self.stop, k=k,
                                       others=np.delete(positions, k, axis=0), wall_ahead=wedged)
         return actions
+
+    def _read(self, observations: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The team's entropy / ln 2 and occupancy grids and every robot's pose ``(n, 3)``:
+        from the observations in the ``global`` layout, else from ``env.state()`` (the same
+        float32 values: a centralised, privileged reference)."""
+        if self._env is None:
+            any_obs = next(iter(observations.values()))
+            maps = any_obs["maps"]
+            poses = np.zeros((len(self.agents), 3), np.float32)
+            poses[:, :2] = any_obs["positions"]
+            for a, o in observations.items():
+                poses[self.agents.index(a), 2] = o["pose"][2]
+            return maps[..., 0], maps[..., 1], poses
+        st = self._env.state()
+        n = self._n_cells
+        return (st[:n].reshape(self.shape), st[n:2 * n].reshape(self.shape),
+                st[2 * n:].reshape(len(self.agents), 3))
 
     def _law(self, u: np.ndarray, k: int) -> np.ndarray:
         v = self.gain * np.asarray(u, float)

@@ -9,17 +9,36 @@ field (an unknown key is an error listing the valid ones).
 ======================================  ====  ======  =====  ==========================  ====
 name                                    map   robots  task   sensor radius (m)           T
 ======================================  ====  ======  =====  ==========================  ====
-``l_shape_coverage`` (v1)               lshape   3    cover  4.0                         300
-``office_coverage`` (v1)                office   4    cover  4.0                         400
-``office_exploration`` (v0)             office   4    expl.  4.0                         1500
+``l_shape_coverage`` (v2)               lshape   3    cover  4.0                         300
+``office_coverage`` (v2)                office   4    cover  4.0                         400
+``office_exploration`` (v1)             office   4    expl.  4.0                         1500
 ``office_exploration_heterogeneous``    office   4    expl.  2.5, 4.0, 3.0, 5.0 (power)  1500
+(v1)
 ======================================  ====  ======  =====  ==========================  ====
 
 What ``H`` is: on coverage tasks the paper's eq. 1 with ``phi = 1`` on the known map's free
 cells (m^4: squared metres times area); on exploration tasks eq. 1 with ``phi`` and the
-metric ``zeta * I`` of eq. 10 from the team's entropy map (Figs. 8-10).  The heterogeneous
-scenario's robot 0 is driven by the caller (Fig. 10): its action comes from outside and the
-reference policy plans the others around it.
+metric ``zeta * I`` of eq. 10 from the team's entropy map (Figs. 8-10), integrated over the
+observable floor (the paper's whole-grid value is the env's ``H_grid`` info).  The reward is
+``H``'s decrease over ``H_0 - H_ref`` (see :mod:`coverage_env.envs.multi_robot`).  The
+heterogeneous scenario's robot 0 is driven by the caller (Fig. 10): its action comes from
+outside and the reference policy plans the others around it.
+
+Version history
+---------------
+A scenario's version moves whenever its episodes, rewards or observations change
+(``CHANGELOG.md`` has the measurements).
+
+* ``l_shape_coverage`` -- v2: the reward is normalised by ``H_0 - H_ref`` (``H_ref`` the
+  point-robot descent's functional from the starts), so the reference policy's return is
+  close to 1 from every start; observations gain ``agent_id`` and ``teammates``, and the
+  global ``maps``' channel 2 marks every robot's cell.  v1: the known-map coverage task.
+* ``office_coverage`` -- v2: as ``l_shape_coverage`` v2.  v1: the known-map coverage task.
+* ``office_exploration`` -- v1: ``H`` and the reward integrate over the observable floor
+  only (cells that are not floor dominated the whole-grid ``H`` at the end, so a complete
+  exploration could score a negative return); ``agent_id``, ``teammates``, channel 2 as
+  above.  v0: the paper's whole-grid ``H``.
+* ``office_exploration_heterogeneous`` -- v1: as ``office_exploration`` v1.  v0: as v0 above.
 
 Examples
 --------
@@ -80,7 +99,8 @@ class Scenario:
         Rays per scan, over 360 degrees.
     collision_penalty : float
         Reward per robot in contact with a wall or another robot (default 0: the reward is
-        the coverage term alone, so an episode's rewards sum to ``1 - H_T / H_0``).
+        the coverage term alone, so an episode's rewards sum to ``(H_0 - H_T) / G``, see
+        :mod:`coverage_env.envs.multi_robot`).
     rest_tol, rest_steps, rest_wall : float, int, float
         The team is at rest when, for every robot, the mean of its reference velocity (the
         step to its cell's geodesic centroid, m) over the last ``rest_steps`` steps, less the
@@ -199,25 +219,25 @@ SCENARIOS: dict[str, Scenario] = {
     s.name: s
     for s in (
         Scenario(
-            name="l_shape_coverage", version=1, task="coverage", map="lshape", n_robots=3,
+            name="l_shape_coverage", version=2, task="coverage", map="lshape", n_robots=3,
             max_cycles=300,
             description="The paper's Fig. 4 room (10 m x 10 m, L-shaped obstacle), known map, "
                         "uniform density: geodesic cells that wrap around the obstacle.",
         ),
         Scenario(
-            name="office_coverage", version=1, task="coverage", map="office", n_robots=4,
+            name="office_coverage", version=2, task="coverage", map="office", n_robots=4,
             max_cycles=400,
             description="The built-in office (14.2 m x 16.7 m, 284 x 333 cells), known map, "
                         "uniform density.",
         ),
         Scenario(
-            name="office_exploration", version=0, task="exploration", map="office", n_robots=4,
+            name="office_exploration", version=1, task="exploration", map="office", n_robots=4,
             max_cycles=1500,
             description="The office, unknown map: the team's occupancy belief from its lidars "
                         "sets the density and metric of eq. 10 (the paper's Figs. 8-9).",
         ),
         Scenario(
-            name="office_exploration_heterogeneous", version=0, task="exploration", map="office",
+            name="office_exploration_heterogeneous", version=1, task="exploration", map="office",
             n_robots=4, sensor_radius=(2.5, 4.0, 3.0, 5.0), external=(0,), max_cycles=1500,
             description="As office_exploration with four sensor radii (power cells) and robot 0 "
                         "driven from outside the team (the paper's Fig. 10).",
@@ -244,6 +264,6 @@ def get_scenario(name: str | Scenario, **overrides) -> Scenario:
                 break
     if base is None:
         raise ValueError(f"unknown scenario {name!r}; registered: {', '.join(scenario_names())} "
-                         f"(or with a version suffix, e.g. office_exploration_v0)")
+                         f"(or with a version suffix, e.g. office_exploration_v1)")
     return base.replace(**overrides) if overrides else base
 

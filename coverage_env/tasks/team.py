@@ -22,9 +22,17 @@ sensor's offset 0, so every ``c_k >= 0`` and ``H > 0`` (the reward divides by ``
 
 The env computes :class:`TeamGeometry` for its reward from the same float32 arrays it puts
 in the observations (entropy / ln 2, occupancy probability, positions), and so does the
-reference policy from the observations; a one-entry cache keyed on those inputs' *values*
-makes the second call of a step free without either side reading the other's state (and a
-miss only costs time, never changes a result).
+reference policy from the observations.  Each planner keeps a one-entry cache keyed on
+those inputs' *values*; the env exposes its planner (``env.planner``) and the reference
+policy built on an env uses that one, so the second call of a step is free without either
+side reading the other's state (a miss only costs time, never changes a result).  Two envs
+in one process have two planners and two caches: they never evict each other.
+
+The functional an env rewards integrates over a *scoring mask* (:meth:`TeamPlanner.scored`):
+on exploration tasks the floor cells a robot could ever observe, since the cells that are
+not floor (wall interiors, the outside of a building) are never seen, keep their
+unexplored density for ever and would dominate ``H`` at the end of a complete exploration.
+The tessellation and the law are unchanged by the mask: they see only observations.
 
 Chart coordinates are the planning grid's local frame (metres from its lower-left corner,
 axes along the grid); :meth:`TeamPlanner.to_chart` / :meth:`to_world` convert.
@@ -50,7 +58,7 @@ import numpy as np
 from numba import njit
 
 from ..exploration import observed_fields, power_offsets
-from ..geometry import CellMoments, GridSpace, Tessellation, cell_moments, geodesic_voronoi, lloyd_velocity
+from ..geometry import CellMoments, GridSpace, Tessellation, cell_moments, geodesic_voronoi, lloyd, lloyd_velocity
 
 __all__ = ["GridFrame", "TeamGeometry", "TeamPlanner"]
 
@@ -142,8 +150,6 @@ class TeamPlanner(GridFrame):
         Eq. 10 and the blocking rule (exploration tasks).
     """
 
-    _last: tuple | None = None  # process-wide one-entry cache: (key arrays..., result)
-
     def __init__(self, shape: tuple[int, int], resolution: float, origin: Sequence[float] = (0.0, 0.0, 0.0),
                  *, task: str = "exploration", free: np.ndarray | None = None,
                  radii: Sequence[float] | None = None, tau: float = 0.1, eps_phi: float = 1e-3,
@@ -173,6 +179,53 @@ class TeamPlanner(GridFrame):
             self.offsets = power_offsets(self.radii, scale)
         self._key = (self.shape, self.resolution, self.origin, task, self.radii, self.tau, self.eps_phi,
                      self.eps_zeta, self.occupied_threshold)
+        self._last: tuple | None = None  # this planner's one-entry cache: (key arrays..., result)
+
+    def compatible(self, other: "TeamPlanner") -> bool:
+        """Whether ``other`` computes the same geometry as this planner for the same inputs
+        (same grid, task, radii, eq. 10 parameters and known free cells)."""
+        return (isinstance(other, TeamPlanner) and other._key == self._key
+                and np.array_equal(other.free, self.free))
+
+    def scored(self, geo: "TeamGeometry", mask: np.ndarray | None) -> tuple[float, np.ndarray]:
+        """``(H, H_k)`` of ``geo`` integrated over the grid cells ``mask`` only (the same
+        tessellation, distances and density; cells outside the mask count 0).  ``mask=None``
+        is the whole space: ``(geo.H, geo.H_k)``.
+
+        Parameters
+        ----------
+        geo : TeamGeometry
+            A geometry this planner computed.
+        mask : ndarray of bool, shape ``self.shape``, optional
+            The cells to integrate over.
+        """
+        if mask is None:
+            return float(geo.H), geo.H_k.copy()
+        mask = np.asarray(mask, bool)
+        if mask.shape != self.shape:
+            raise ValueError(f"mask has shape {mask.shape}, expected {self.shape}")
+        space = geo.space
+        keep = mask[space.free]  # per vertex (vertices are the free cells, row-major)
+        phi = np.where(keep, geo.phi, 0.0)
+        mom = cell_moments(space, geo.tess, phi, check_finite=False)
+        return mom.H, mom.cost.copy()
+
+    def descent_H(self, positions, steps: int = 300) -> float:
+        """The coverage functional where the geometry core's point-robot Lloyd descent
+        (:func:`~coverage_env.geometry.lloyd`, no polish) ends from world ``positions``
+        (coverage tasks): the reference an episode's return is normalised by.
+
+        Raises
+        ------
+        ValueError
+            On an exploration task (its map is unknown: there is no fixed functional to
+            descend).
+        """
+        if self.task != "coverage":
+            raise ValueError("descent_H needs a known map (a coverage task)")
+        chart = self._snap(self.to_chart(np.asarray(positions, dtype=np.float64)))
+        res = lloyd(self.space, chart, offsets=self.offsets, steps=int(steps), polish=False)
+        return float(res.H[-1])
 
     # ------------------------------------------------------------------ the step
     def __call__(self, positions, entropy: np.ndarray | None = None,
@@ -193,13 +246,13 @@ class TeamPlanner(GridFrame):
             if entropy.shape != self.shape or occupancy.shape != self.shape:
                 raise ValueError(f"maps must have the grid's shape {self.shape}, got "
                                  f"{entropy.shape} and {occupancy.shape}")
-        last = TeamPlanner._last
+        last = self._last
         if (last is not None and last[0] == self._key and np.array_equal(last[1], pos)
                 and _same_maps(last[2], last[3], entropy, occupancy)
                 and (self.task == "exploration" or np.array_equal(last[4], self.free))):
             return last[5]
         geo = self._compute(pos, entropy, occupancy)
-        TeamPlanner._last = (self._key, pos.copy(), None if entropy is None else entropy.copy(),
+        self._last = (self._key, pos.copy(), None if entropy is None else entropy.copy(),
                              None if occupancy is None else occupancy.copy(), self.free, geo)
         return geo
 
