@@ -96,6 +96,10 @@ def rewrite(text: str) -> str:
 class RstToMarkdown(griffe.Extension):
     """Rewrite each docstring as the module docstring says."""
 
-    def on_object(self, *, obj, **kwargs) -> None:
+    # on_instance (every Griffe release the docs extra allows) as each object is made;
+    # on_object (newer releases) once the package is loaded.  The rewrite is idempotent.
+    def on_instance(self, *, obj, **kwargs) -> None:
         if obj.docstring is not None:
             obj.docstring.value = rewrite(obj.docstring.value)
+
+    on_object = on_instance
