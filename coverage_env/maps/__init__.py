@@ -14,6 +14,11 @@ Built-in maps (``load_map(name)``, :func:`builtin_maps`):
   ``free_thresh=0.1``, its outside is light grey) and ``"stata"`` (MIT Stata Center
   basement, 1730 x 1300 at 0.0504 m, origin yaw 3.14).
 
+Generated maps (:mod:`coverage_env.maps.procedural`): :func:`office_map` (rooms, corridors,
+doors, furniture) and :func:`obstacles_map` (an open hall with boxes and discs), pure
+functions of a seed, connected for a disc robot; :func:`procedural_map` with
+:func:`map_seed` gives disjoint ``"train"`` / ``"test"`` streams of them.
+
 Array convention: ``OccupancyMap.free[ix, iy]`` -- x first, y second, ``iy = 0`` is the bottom
 edge of the map (the *last* row of the image file). See :mod:`coverage_env.maps.occupancy`.
 
@@ -27,6 +32,9 @@ Example
 
 from .occupancy import (DRAWN_MAPS, REAL_MAPS, OccupancyMap, builtin_maps, largest_component,
                         load_map, read_map_server)
+from .procedural import (configuration_space, map_seed, obstacles_map, office_map,
+                         procedural_map)
 
 __all__ = ["OccupancyMap", "load_map", "read_map_server", "builtin_maps", "largest_component",
-           "DRAWN_MAPS", "REAL_MAPS"]
+           "DRAWN_MAPS", "REAL_MAPS", "office_map", "obstacles_map", "procedural_map",
+           "map_seed", "configuration_space"]
