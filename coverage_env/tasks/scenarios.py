@@ -14,7 +14,14 @@ name                                    map   robots  task   sensor radius (m)  
 ``office_exploration`` (v1)             office   4    expl.  4.0                         1500
 ``office_exploration_heterogeneous``    office   4    expl.  2.5, 4.0, 3.0, 5.0 (power)  1500
 (v1)
+``willow_exploration`` (v0)             willow   4    expl.  4.0 (0.2 m grid)            20000
+``intel_exploration`` (v0)              intel    4    expl.  4.0 (0.2 m grid)            6000
+``levine_exploration`` (v0)             levine   4    expl.  4.0 (0.2 m grid)            1500
+``stata_exploration`` (v0)              stata    4    expl.  4.0 (0.2 m grid)            6000
 ======================================  ====  ======  =====  ==========================  ====
+
+The real floor plans travel inside the package (``coverage_env/assets/maps``, each with its
+licence and attribution); ``max_cycles`` is what the reference policy needs to finish each.
 
 What ``H`` is: on coverage tasks the paper's eq. 1 with ``phi = 1`` on the known map's free
 cells (m^4: squared metres times area); on exploration tasks eq. 1 with ``phi`` and the
@@ -39,12 +46,17 @@ A scenario's version moves whenever its episodes, rewards or observations change
   exploration could score a negative return); ``agent_id``, ``teammates``, channel 2 as
   above.  v0: the paper's whole-grid ``H``.
 * ``office_exploration_heterogeneous`` -- v1: as ``office_exploration`` v1.  v0: as v0 above.
+* ``willow_exploration``, ``intel_exploration``, ``levine_exploration``,
+  ``stata_exploration`` -- v0: the packaged real floor plans, with the settings the real-map
+  runs used (0.2 m planning grid, Levine's ``free_thresh`` 0.1), the grid cut to the floor.
 
 Examples
 --------
 >>> from coverage_env.tasks import get_scenario, scenario_names
->>> scenario_names()
+>>> scenario_names()[:4]
 ['l_shape_coverage', 'office_coverage', 'office_exploration', 'office_exploration_heterogeneous']
+>>> scenario_names()[4:]
+['willow_exploration', 'intel_exploration', 'levine_exploration', 'stata_exploration']
 >>> s = get_scenario("office_exploration", n_robots=2)
 >>> s.n_robots, s.task, s.radii()
 (2, 'exploration', (4.0, 4.0))
@@ -241,6 +253,27 @@ SCENARIOS: dict[str, Scenario] = {
             n_robots=4, sensor_radius=(2.5, 4.0, 3.0, 5.0), external=(0,), max_cycles=1500,
             description="As office_exploration with four sensor radii (power cells) and robot 0 "
                         "driven from outside the team (the paper's Fig. 10).",
+        ),
+        Scenario(
+            name="willow_exploration", version=0, task="exploration", map="willow", n_robots=4,
+            cell_size=0.2, max_cycles=20000,
+            description="Willow Garage's floor plan (packaged, 0.2 m planning grid), unknown map.",
+        ),
+        Scenario(
+            name="intel_exploration", version=0, task="exploration", map="intel", n_robots=4,
+            cell_size=0.2, max_cycles=6000,
+            description="The Intel Research lab's floor plan (packaged, 0.2 m planning grid), unknown map.",
+        ),
+        Scenario(
+            name="levine_exploration", version=0, task="exploration", map="levine", n_robots=4,
+            cell_size=0.2, max_cycles=1500, free_thresh=0.1,
+            description="Levine Hall's floor plan (packaged, 0.2 m planning grid; its outside is light "
+                        "grey, so free_thresh 0.1), unknown map.",
+        ),
+        Scenario(
+            name="stata_exploration", version=0, task="exploration", map="stata", n_robots=4,
+            cell_size=0.2, max_cycles=6000,
+            description="MIT Stata Center's basement (packaged, 0.2 m planning grid), unknown map.",
         ),
     )
 }
