@@ -7,10 +7,11 @@ for one episode and writes, in ``--out``:
 - ``{scenario}_seed{seed}.mp4``: every step's frame (the MuJoCo top-down view beside the
   coverage overlay: entropy, cells, robots, tracks, a caption with step, H and explored);
 - ``{scenario}_seed{seed}_final.png``: the final tessellation over the entropy map;
-- ``{scenario}_seed{seed}.json``: H and the explored fraction at every step,
+- ``{scenario}_seed{seed}.json``: the summary, and H and the explored fraction at every step
 
-and prints the final ``H``, ``H / H_0``, the explored fraction and the steps to 90 / 95 / 99 %
-explored.  ``--map PATH --cell-size 0.2`` runs the scenario on another map (a ROS map
+(``{scenario}_{map}_seed{seed}.*`` with ``--map``), and prints the final ``H``, ``H / H_0``,
+``H_ref``, the episode's return, the explored fraction, the steps to 90 / 95 / 99 % explored
+and every file it wrote.  ``--map PATH --cell-size 0.2`` runs the scenario on another map (a ROS map
 YAML; ``--free-thresh`` overrides its threshold).  ``--no-video`` skips the frames (rendering on a CPU-only machine costs about as
 much as the simulation); ``--every N`` keeps every N-th frame.  On the heterogeneous scenario
 robot 0 is driven by the scripted :class:`~coverage_env.policies.RoomKeeper`.
@@ -64,6 +65,7 @@ def rollout(scenario: str = "office_exploration", *, seed: int = 0, out: str | P
     """
     import coverage_env
     from coverage_env.policies import GeodesicLloydPolicy, RoomKeeper
+    from coverage_env.tasks import get_scenario
 
     if every < 1:
         raise ValueError(f"every must be >= 1, got {every}")
@@ -79,7 +81,10 @@ def rollout(scenario: str = "office_exploration", *, seed: int = 0, out: str | P
     want_frames = video and out_dir is not None
     env = coverage_env.parallel_env(scenario, render_mode="rgb_array" if want_frames else None, **overrides)
     spec = env.scenario
-    stem = f"{spec.name}_seed{seed}"
+    # a map other than the scenario's own goes into the file names (no run overwrites another's)
+    own_map = get_scenario(spec.name).map
+    tag = "" if spec.map == own_map else "_" + Path(str(spec.map)).stem
+    stem = f"{spec.name}{tag}_seed{seed}"
     policy = GeodesicLloydPolicy(env)
     keepers = [RoomKeeper(env, robot=k) for k in spec.external]
     obs, infos = env.reset(seed=seed)
@@ -89,6 +94,7 @@ def rollout(scenario: str = "office_exploration", *, seed: int = 0, out: str | P
     first = infos[env.possible_agents[0]]
     H0 = first["H"]
     H, explored = [H0], [first["explored_fraction"]]
+    ret = 0.0
     writer = None
     if want_frames:
         from coverage_env.render import VideoWriter
@@ -110,6 +116,7 @@ def rollout(scenario: str = "office_exploration", *, seed: int = 0, out: str | P
                 actions.update(kp(obs))
             obs, rewards, terms, truncs, infos = env.step(actions)
             steps += 1
+            ret += next(iter(rewards.values()))
             last = next(iter(infos.values()))
             H.append(last["H"])
             explored.append(last["explored_fraction"])
@@ -128,20 +135,22 @@ def rollout(scenario: str = "office_exploration", *, seed: int = 0, out: str | P
     to = {f"steps_to_{int(100 * t)}": (int(np.argmax(ex >= t)) if np.any(ex >= t) else None) for t in THRESHOLDS}
     summary = {
         "scenario": spec.id, "seed": seed, "steps": steps, "H0": H0, "final_H": last["H"],
-        "H_over_H0": last["H"] / H0, "explored_fraction": last["explored_fraction"], **to,
+        "H_over_H0": last["H"] / H0, "H_ref": first["H_ref"], "return": ret,
+        "explored_fraction": last["explored_fraction"], **to,
         "collisions": sum(infos[a]["collisions_total"] for a in infos) if infos else 0.0,
         "sim_failure": bool(last["sim_failure"]), "ms_per_step": 1e3 * wall / max(steps, 1),
     }
     if out_dir is not None:
-        _final_picture(env, out_dir / f"{stem}_final.png")
+        _final_picture(env, out_dir / f"{stem}_final.png", step=steps, H=last["H"])
         (out_dir / f"{stem}.json").write_text(json.dumps({**summary, "H": H, "explored": explored}, indent=1))
         summary["video"] = str(writer.path) if writer is not None else None
         summary["picture"] = str(out_dir / f"{stem}_final.png")
+        summary["record"] = str(out_dir / f"{stem}.json")
     env.close()
     return summary
 
 
-def _final_picture(env, path: Path) -> None:
+def _final_picture(env, path: Path, *, step: int, H: float) -> None:
     """The final tessellation over the entropy map (the overlay alone; no GL needed)."""
     import imageio.v2 as imageio
 
@@ -149,7 +158,7 @@ def _final_picture(env, path: Path) -> None:
 
     img = env.overlay(2 * env.scenario.render_size)
     explored = env.explored_fraction() if env.exploration else None
-    imageio.imwrite(path, caption(img, format_caption(step=env._t, H=env.geometry.H, explored=explored)))
+    imageio.imwrite(path, caption(img, format_caption(step=step, H=H, explored=explored)))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -176,14 +185,16 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         p.error(str(exc))
     print(f"{r['scenario']} seed {r['seed']}: {r['steps']} steps, {r['ms_per_step']:.1f} ms/step")
-    print(f"final H = {r['final_H']:.6g}  (H / H_0 = {r['H_over_H0']:.4f}, H_0 = {r['H0']:.6g})")
+    print(f"final H = {r['final_H']:.6g}  (H / H_0 = {r['H_over_H0']:.4f}, H_0 = {r['H0']:.6g}, "
+          f"H_ref = {r['H_ref']:.6g})  return = {r['return']:.4f}")
     print(f"explored = {100 * r['explored_fraction']:.2f} %  "
           + "  ".join(f"{k[9:]}%: {v if v is not None else '-'}" for k, v in r.items() if k.startswith("steps_to_")))
     print(f"collisions (robot-steps in contact) = {r['collisions']:.0f}")
     if r.get("video"):
         print(f"wrote {r['video']}")
-    if r.get("picture"):
-        print(f"wrote {r['picture']}")
+    for key in ("picture", "record"):
+        if r.get(key):
+            print(f"wrote {r[key]}")
     return 0
 
 

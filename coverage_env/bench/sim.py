@@ -108,7 +108,7 @@ def run(quick: bool = False, render: bool = True, maps: list[str] | None = None,
 
     # ---------------------------------------------------------------- wall boxes
     out("== wall boxes (obstacle cells merged into boxes; fidelity vs the source map)")
-    names = maps if maps is not None else builtin_maps() + list(_REAL)
+    names = maps if maps is not None else builtin_maps("drawn") + list(_REAL)
     for name in names:
         if name in _REAL:
             folder = shared / name

@@ -546,7 +546,7 @@ class CoverageParallelEnv(ParallelEnv):
             self._renderer = SceneRenderer(self.sim.model, size, size)
         img = hstack([self._renderer.topdown(self.sim.data), self.overlay()])
         explored = self._explored() if self.exploration else None
-        return caption(img, format_caption(step=self._t, H=self.geometry.H, explored=explored))
+        return caption(img, format_caption(step=self._t, H=self._H, explored=explored))
 
     def overlay(self, size: int | None = None) -> np.ndarray:
         """The coverage overlay alone (no GL needed): the entropy map (exploration) or the

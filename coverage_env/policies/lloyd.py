@@ -305,7 +305,7 @@ class GeodesicLloydPolicy:
                 return self._descend(rob, p, k)
         if rob.pressed >= self.pressed_steps:
             self._nav_space(occ, geo)                  # brings the configuration space to this step
-            cells = geo.space._flat                    # the tessellation's vertices as grid cells
+            cells = np.ravel_multi_index(geo.space.cells.T, self.shape)  # the vertices as grid cells
             ok = (geo.tess.owner == k) & self.cspace.clear[cells]
             if ok.any():
                 d = np.linalg.norm(geo.space.coords - (p + u), axis=1)

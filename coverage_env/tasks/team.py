@@ -58,7 +58,8 @@ import numpy as np
 from numba import njit
 
 from ..exploration import observed_fields, power_offsets
-from ..geometry import CellMoments, GridSpace, Tessellation, cell_moments, geodesic_voronoi, lloyd, lloyd_velocity
+from ..geometry import (CellMoments, GridSpace, Tessellation, cell_moments, check_density, geodesic_voronoi, lloyd,
+                        lloyd_velocity)
 
 __all__ = ["GridFrame", "TeamGeometry", "TeamPlanner"]
 
@@ -261,7 +262,7 @@ class TeamPlanner(GridFrame):
         chart = self._snap(self.to_chart(pos))
         if self.task == "coverage":
             space = base
-            phi = base._ones
+            phi = check_density(base, None)  # phi = 1: the space's shared array of ones
             ent = np.zeros(base.n_vertices)
         else:
             if entropy.dtype not in (np.float32, np.float64):  # ints, float16: the compiled pass takes these two
