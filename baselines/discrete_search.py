@@ -75,14 +75,24 @@ class DiscreteSearchPolicy(TeamPolicy):
         self.max_candidates = int(max_candidates)
         self.search_every = int(search_every)
         self.power = float(power)
+        self._env = env  # its static description: a procedural scenario's reset brings a new map
+        self.planner = None
+        self.reset()
+
+    def _plan_map(self) -> None:
+        """The planner of the env's current map (rebuilt when a reset brought new known cells)."""
+        s, g = self.scenario, self._env.grid
+        free = None if self.exploration else np.asarray(g.free)
+        if self.planner is not None and (free is None or np.array_equal(free, self.planner.free)):
+            return
         self.planner = TeamPlanner(g.shape, g.resolution, g.origin, task=s.task,
-                                   free=None if self.exploration else g.free.copy(), radii=s.radii(),
+                                   free=None if free is None else free.copy(), radii=s.radii(),
                                    tau=s.tau, eps_phi=s.eps_phi, eps_zeta=s.eps_zeta,
                                    occupied_threshold=s.occupied_threshold)
-        self.reset()
 
     def reset(self, seed: int | None = None) -> None:
         super().reset()
+        self._plan_map()
         self.target = {a: None for a in self.agents}
         self.field = {a: None for a in self.agents}
         self.searches = 0

@@ -24,12 +24,18 @@ Episodes
 Metrics (CSV columns)
     ``steps`` (control steps run), ``final_H``, ``H0``, ``H_over_H0``, ``explored_fraction``
     (final), ``steps_to_90`` / ``_95`` / ``_99`` (first step with that explored fraction; empty
-    if never reached; 0 on coverage tasks, whose map is known), ``path_length`` (m, summed over
+    if never reached; 0 on coverage tasks, whose map is known), ``return`` (the episode's
+    summed team reward: ``(H_0 - H_T) / G``, see the env), ``map_index`` (a procedural
+    scenario's map: its index in the split; empty otherwise), ``path_length`` (m, summed over
     the team's robots, from the observed positions), ``collisions`` (robot-steps in contact,
     summed over the team), ``ms_per_step`` (wall time of policy + env step per control step;
     the only field that differs between runs), ``terminated``, ``sim_failure``.  Curves that
     end early (an exploration episode that terminated) are held at their last value in the
     plots.
+
+Procedural scenarios
+    ``--split test`` runs them on the held-out maps (rows and files ``name[test]``); each seed
+    draws its own map, so seeds 0-19 are 20 maps.
 
 Parallel runs
     ``--workers N`` runs episodes in N local processes (``spawn``), ``--ray`` on a Ray cluster
@@ -57,8 +63,8 @@ __all__ = ["run_episode", "parse_seeds", "main", "summarise", "CSV_COLUMNS", "TH
 
 THRESHOLDS = (0.90, 0.95, 0.99)
 CSV_COLUMNS = ["scenario", "policy", "seed", "steps", "final_H", "H0", "H_over_H0", "explored_fraction",
-               "steps_to_90", "steps_to_95", "steps_to_99", "path_length", "collisions", "ms_per_step",
-               "terminated", "sim_failure", "max_cycles"]
+               "steps_to_90", "steps_to_95", "steps_to_99", "return", "path_length", "collisions",
+               "ms_per_step", "terminated", "sim_failure", "max_cycles", "map_index"]
 #: fields that depend on the machine, not on the episode (left out of comparisons)
 TIMING_FIELDS = ("ms_per_step", "wall_s")
 FORMAT_VERSION = 1
@@ -128,6 +134,7 @@ def run_episode(scenario: str, policy: str, seed: int, max_cycles: int | None = 
             writer.append(env.render())
         busy = 0.0
         steps = 0
+        ret = 0.0
         terminated = False
         while env.agents:
             t0 = time.perf_counter()
@@ -140,6 +147,7 @@ def run_episode(scenario: str, policy: str, seed: int, max_cycles: int | None = 
             obs, rewards, terms, truncs, infos = env.step(act)
             busy += time.perf_counter() - t0
             steps += 1
+            ret += float(rewards[a0])
             terminated = any(terms.values())
             H.append(float(infos[a0]["H"]))
             explored.append(float(infos[a0]["explored_fraction"]))
@@ -150,17 +158,19 @@ def run_episode(scenario: str, policy: str, seed: int, max_cycles: int | None = 
                 writer.append(env.render())
         last = infos[a0]
         reach = first_reached(explored)
+        label = scenario_label(scenario, kw.get("map_split"))
         metrics = {
-            "scenario": scenario, "policy": policy, "seed": int(seed), "steps": steps,
+            "scenario": label, "policy": policy, "seed": int(seed), "steps": steps,
             "final_H": H[-1], "H0": H0, "H_over_H0": H[-1] / H0 if H0 > 0 else math.nan,
-            "explored_fraction": explored[-1], **reach, "path_length": path,
+            "explored_fraction": explored[-1], **reach, "return": ret, "path_length": path,
             "collisions": float(sum(infos[env.possible_agents[i]]["collisions_total"] for i in team)),
             "ms_per_step": 1000.0 * busy / max(steps, 1), "terminated": bool(terminated),
             "sim_failure": bool(last["sim_failure"]), "max_cycles": int(env.scenario.max_cycles),
+            "map_index": env.map_index,
         }
         record = {
             "format": FORMAT_VERSION,
-            "config": _config(scenario, policy, seed, env.scenario.max_cycles),
+            "config": _config(scenario, policy, seed, env.scenario.max_cycles, kw.get("map_split")),
             "metrics": metrics,
             "traces": {"H": H, "explored_fraction": explored},
         }
@@ -190,13 +200,31 @@ def first_reached(explored, thresholds=THRESHOLDS) -> dict:
     return out
 
 
-def _config(scenario, policy, seed, max_cycles) -> dict:
-    return {"scenario": scenario, "policy": policy, "seed": int(seed), "max_cycles": int(max_cycles)}
+def _config(scenario, policy, seed, max_cycles, split=None) -> dict:
+    cfg = {"scenario": scenario, "policy": policy, "seed": int(seed), "max_cycles": int(max_cycles)}
+    if split is not None:
+        cfg["map_split"] = split
+    return cfg
+
+
+def scenario_label(scenario: str, split: str | None) -> str:
+    """How a sweep names a scenario: ``name``, or ``name[test]`` on a procedural scenario's
+    test split (its files and table rows)."""
+    return scenario if split in (None, "train") else f"{scenario}[{split}]"
+
+
+def _split_for(scenario: str, split: str | None) -> str | None:
+    """The ``map_split`` override for a procedural scenario (``None`` for the others)."""
+    from coverage_env.tasks import get_scenario, procedural_kind
+
+    return split if split is not None and procedural_kind(get_scenario(scenario).map) else None
 
 
 def _run_job(job: dict) -> dict:
     """Worker entry point (module level: picklable for spawn and Ray)."""
-    return run_episode(job["scenario"], job["policy"], job["seed"], job["max_cycles"], job.get("video"))
+    split = job.get("map_split")
+    return run_episode(job["scenario"], job["policy"], job["seed"], job["max_cycles"], job.get("video"),
+                       overrides=None if split is None else {"map_split": split})
 
 
 # ---------------------------------------------------------------------- arguments
@@ -249,6 +277,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", default="0-4", help="seeds: 0-4, 3, 0,2,5 (default 0-4)")
     p.add_argument("--out", required=True, help="output folder (created)")
     p.add_argument("--max-cycles", type=int, default=None, help="episode length override")
+    p.add_argument("--split", choices=("train", "test"), default=None,
+                   help="map split of the procedural scenarios (default train; others ignore it); "
+                        "test rows are named scenario[test]")
     p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
     p.add_argument("--ray", action="store_true", help="run the episodes on a Ray cluster")
     p.add_argument("--ray-address", default=None,
@@ -316,8 +347,10 @@ def _effective_max_cycles(scenario: str, max_cycles: int | None) -> int:
 
 
 def run_sweep(scenarios, policies, seeds, out, *, max_cycles=None, workers=1, use_ray=False,
-              ray_address=None, video=False, progress=True) -> list[dict]:
-    """Run the missing episodes of the sweep; return all its records (in sweep order)."""
+              ray_address=None, video=False, progress=True, split=None) -> list[dict]:
+    """Run the missing episodes of the sweep; return all its records (in sweep order).
+
+    ``split``: the procedural scenarios' map split (``"test"`` rows are ``name[test]``)."""
     from tqdm import tqdm
 
     out = Path(out)
@@ -325,24 +358,28 @@ def run_sweep(scenarios, policies, seeds, out, *, max_cycles=None, workers=1, us
     jobs, records = [], {}
     for sc in scenarios:
         mc = _effective_max_cycles(sc, max_cycles)
+        sp = _split_for(sc, split)
+        label = scenario_label(sc, sp)
         for po in policies:
             for seed in seeds:
-                cfg = _config(sc, po, seed, mc)
-                path = episode_path(out, sc, po, seed)
+                cfg = _config(sc, po, seed, mc, sp)
+                path = episode_path(out, label, po, seed)
                 rec = _load_done(path, cfg) if path.exists() else None
                 if rec is not None:
-                    records[(sc, po, seed)] = rec
+                    records[(label, po, seed)] = rec
                     continue
-                job = {"scenario": sc, "policy": po, "seed": seed, "max_cycles": mc}
+                job = {"scenario": sc, "policy": po, "seed": seed, "max_cycles": mc, "label": label}
+                if sp is not None:
+                    job["map_split"] = sp
                 if video:
-                    job["video"] = str(out / "videos" / f"{sc}__{po}__seed{seed}.mp4")
+                    job["video"] = str(out / "videos" / f"{label}__{po}__seed{seed}.mp4")
                 jobs.append(job)
     bar = tqdm(total=len(jobs), desc="episodes", unit="ep", disable=not progress or not jobs,
                dynamic_ncols=True, file=sys.stderr)
 
     def finish(job, rec):
-        _write_json(episode_path(out, job["scenario"], job["policy"], job["seed"]), rec)
-        records[(job["scenario"], job["policy"], job["seed"])] = rec
+        _write_json(episode_path(out, job["label"], job["policy"], job["seed"]), rec)
+        records[(job["label"], job["policy"], job["seed"])] = rec
         m = rec["metrics"]
         bar.set_postfix_str(f"{job['policy']} {job['scenario']} s{job['seed']}: "
                             f"H/H0 {m['H_over_H0']:.3f} expl {m['explored_fraction']:.3f}")
@@ -366,8 +403,9 @@ def run_sweep(scenarios, policies, seeds, out, *, max_cycles=None, workers=1, us
                 finish(j, _run_job(j))
     finally:
         bar.close()
-    return [records[(sc, po, sd)] for sc in scenarios for po in policies for sd in seeds
-            if (sc, po, sd) in records]
+    labels = [scenario_label(sc, _split_for(sc, split)) for sc in scenarios]
+    return [records[(lb, po, sd)] for lb in labels for po in policies for sd in seeds
+            if (lb, po, sd) in records]
 
 
 def _run_ray(jobs, finish, address, workers) -> None:
@@ -429,7 +467,7 @@ def summarise(records) -> dict:
     for rec in records:
         m = rec["metrics"]
         out.setdefault(m["scenario"], {}).setdefault(m["policy"], []).append(m)
-    keys = ["steps", "H_over_H0", "final_H", "explored_fraction", "steps_to_90", "steps_to_95",
+    keys = ["steps", "return", "H_over_H0", "final_H", "explored_fraction", "steps_to_90", "steps_to_95",
             "steps_to_99", "path_length", "collisions", "ms_per_step"]
     res: dict = {}
     for sc, pols in out.items():
@@ -459,14 +497,15 @@ def write_markdown(records, path: Path, command: str | None = None) -> None:
               "steps; `steps_to_X`: first step with X explored (over the seeds that reached it).", ""]
     for sc, pols in summ.items():
         lines += [f"## {sc}", "",
-                  "| policy | seeds | steps to 90 % | steps to 95 % | steps to 99 % | final H / H0 | "
-                  "explored | path (m) | collisions | ms / step |",
-                  "|---|---|---|---|---|---|---|---|---|---|"]
+                  "| policy | seeds | return | steps to 90 % | steps to 95 % | steps to 99 % | final H | "
+                  "final H / H0 | explored | path (m) | collisions | ms / step |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for po, st in pols.items():
             n = len(st["seeds"])
             lines.append(
-                f"| {po} | {n} | {_ms(st['steps_to_90'], 0, n)} | {_ms(st['steps_to_95'], 0, n)} | "
-                f"{_ms(st['steps_to_99'], 0, n)} | {_ms(st['H_over_H0'], 3)} | "
+                f"| {po} | {n} | {_ms(st['return'], 3)} | {_ms(st['steps_to_90'], 0, n)} | "
+                f"{_ms(st['steps_to_95'], 0, n)} | "
+                f"{_ms(st['steps_to_99'], 0, n)} | {_ms(st['final_H'], 1)} | {_ms(st['H_over_H0'], 3)} | "
                 f"{_ms(st['explored_fraction'], 3)} | {_ms(st['path_length'], 0)} | "
                 f"{_ms(st['collisions'], 0)} | {_ms(st['ms_per_step'], 1)} |")
         lines.append("")
@@ -531,7 +570,7 @@ def main(argv=None) -> int:
     scenarios, policies, seeds, out = _validate(args, parser)
     records = run_sweep(scenarios, policies, seeds, out, max_cycles=args.max_cycles,
                         workers=args.workers, use_ray=args.ray, ray_address=args.ray_address,
-                        video=args.video, progress=not args.no_progress)
+                        video=args.video, progress=not args.no_progress, split=args.split)
     write_csv(records, out / "summary.csv")
     cmd = "python -m baselines.evaluate " + " ".join(sys.argv[1:] if argv is None else list(argv))
     write_markdown(records, out / "summary.md", command=cmd)

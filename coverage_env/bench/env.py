@@ -146,7 +146,10 @@ def _cases(quick: bool) -> list[tuple[str, str, dict]]:
     cases = [("office_exploration (0.05 m, paper's grid)", "office_exploration", {}),
              ("office_exploration (0.1 m)", "office_exploration", {"cell_size": 0.1}),
              ("l_shape_coverage", "l_shape_coverage", {}),
-             ("office_coverage", "office_coverage", {})]
+             ("office_coverage", "office_coverage", {}),
+             ("procedural_office_exploration", "procedural_office_exploration", {}),
+             ("procedural_office_coverage", "procedural_office_coverage", {}),
+             ("procedural_obstacles_coverage", "procedural_obstacles_coverage", {})]
     if quick:
         return cases
     for name, kw in REAL_MAPS.items():

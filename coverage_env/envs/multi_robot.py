@@ -126,8 +126,10 @@ from pettingzoo import ParallelEnv
 
 from ..exploration import OccupancyBelief
 from ..maps import load_map
+from ..maps.procedural import procedural_map
 from ..sim import MultiRobotSim, RobotConfig, SceneConfig, spawn_poses
 from ..tasks import Scenario, TeamGeometry, TeamPlanner, get_scenario
+from ..tasks.scenarios import procedural_kind
 from ..tasks.observable import ObservableCells
 from ..tasks.walls import RestMonitor
 
@@ -139,6 +141,9 @@ LN2 = math.log(2.0)
 INFO_KEYS = ("H", "H_k", "H_grid", "H_0", "H_ref", "explored_fraction", "collisions", "collisions_total",
              "reward_coverage", "reward_collision", "speed_ref", "rest_speed", "at_rest", "sim_failure",
              "step")
+
+#: Procedural maps an unpinned reset draws from: indices ``0 .. MAP_INDICES - 1`` of the split.
+MAP_INDICES = 2 ** 31
 
 #: The smallest normaliser of the coverage reward, as a share of ``H_0``: a start already at
 #: (or next to) the descent's optimum would otherwise divide by (nearly) zero.
@@ -169,37 +174,70 @@ class CoverageParallelEnv(ParallelEnv):
         self.render_mode = render_mode
         self._init_args = (scenario, render_mode, overrides)
         s = self.spec_
-        extra = {} if s.free_thresh is None else {"free_thresh": s.free_thresh}
-        # the planning grid covers the floor, not the image: cut to the floor's bounding box
-        # grown by the longest sensor range (a lidar sees nothing farther out)
-        occ = load_map(s.map, keep_largest=True, exclude_border=s.exclude_border,
-                       crop_margin=max(s.radii()), **extra)
+        self.n = s.n_robots
+        self.possible_agents = [f"robot_{i}" for i in range(self.n)]
+        self.agents: list[str] = []
+        self._index = {a: i for i, a in enumerate(self.possible_agents)}
+        radii = s.radii()
+        self._robots = [RobotConfig(lidar_range=r, lidar_rays=s.lidar_rays) for r in radii]
+        self.radii = np.asarray(radii, dtype=np.float32)
+        self.max_linear = np.array([r.max_linear for r in self._robots])
+        self.max_angular = np.array([r.max_angular for r in self._robots])
+        self.exploration = s.task == "exploration"
+        self._procedural = procedural_kind(s.map)
+        self._rng: np.random.Generator | None = None
+        self._renderer = None
+        self._overlay = None
+        self._viewer = None
+        self._warned_display = False
+        self._t = 0
+        self.geometry: TeamGeometry | None = None
+        self.sim = None
+        self.map_index: int | None = None  # the procedural map's index in its split
+        if self._procedural is None:
+            extra = {} if s.free_thresh is None else {"free_thresh": s.free_thresh}
+            # the planning grid covers the floor, not the image: cut to the floor's bounding
+            # box grown by the longest sensor range (a lidar sees nothing farther out)
+            occ = load_map(s.map, keep_largest=True, exclude_border=s.exclude_border,
+                           crop_margin=max(radii), **extra)
+        else:  # a placeholder until reset draws the episode's map (the same shape and frame)
+            self.map_index = 0 if s.map_seed is None else int(s.map_seed)
+            occ = self._draw_map(self.map_index)
+        self._build_world(occ)
+        self._build_spaces()
+
+    def _draw_map(self, index: int):
+        """The procedural map ``index`` of the scenario's split (its generator's parameters)."""
+        return procedural_map(self._procedural, index, split=self.spec_.map_split,
+                              **dict(self.spec_.map_params))
+
+    def _build_world(self, occ) -> None:
+        """Everything that depends on the map: the MuJoCo scene, the planning grid, the
+        planner, the belief, the scored cells and the observed maps' buffer."""
+        s = self.spec_
+        if self.sim is not None:  # a new map: what is bound to the old MuJoCo model goes
+            self.close()
+        self._overlay = None
         coarse = s.cell_size is not None and s.cell_size > occ.resolution * (1 + 1e-9)
         config = SceneConfig(wall_cell_size=s.cell_size if coarse else None,
                              exclude_border=s.exclude_border)
-        radii = s.radii()
-        robots = [RobotConfig(lidar_range=r, lidar_rays=s.lidar_rays) for r in radii]
-        self.sim = MultiRobotSim(occ, n_robots=s.n_robots, robots=robots, config=config, seed=0,
+        self.sim = MultiRobotSim(occ, n_robots=s.n_robots, robots=self._robots, config=config, seed=0,
                                  strict=False)
         self.grid = self.sim.map.resample(s.cell_size) if coarse else self.sim.map
         truth = self.grid.free
         if coarse:  # score only planning cells that are entirely floor (no half walls)
             truth = truth & self.sim.map.resample(s.cell_size, min_free_fraction=1.0).free
         self.truth_free = truth
-        self.n = s.n_robots
-        self.possible_agents = [f"robot_{i}" for i in range(self.n)]
-        self.agents: list[str] = []
-        self._index = {a: i for i, a in enumerate(self.possible_agents)}
-        self.radii = np.asarray(radii, dtype=np.float32)
-        self.max_linear = np.array([r.max_linear for r in robots])
-        self.max_angular = np.array([r.max_angular for r in robots])
         self.body_radius = float(self.sim.scene.body_radius)
         self.control_dt = float(self.sim.scene.config.control_dt)  # s of simulated time per step
-        self.exploration = s.task == "exploration"
-        self.planner = TeamPlanner(
-            self.grid.shape, self.grid.resolution, self.grid.origin, task=s.task,
-            free=None if self.exploration else self.grid.free, radii=radii, tau=s.tau,
-            eps_phi=s.eps_phi, eps_zeta=s.eps_zeta, occupied_threshold=s.occupied_threshold)
+        old = getattr(self, "planner", None)
+        same_grid = (old is not None and old.shape == self.grid.shape and old.resolution == self.grid.resolution
+                     and old.origin == tuple(float(v) for v in self.grid.origin) + (0.0,) * (3 - len(self.grid.origin)))
+        if not (self.exploration and same_grid):  # an exploration planner knows the grid only
+            self.planner = TeamPlanner(
+                self.grid.shape, self.grid.resolution, self.grid.origin, task=s.task,
+                free=None if self.exploration else self.grid.free, radii=s.radii(), tau=s.tau,
+                eps_phi=s.eps_phi, eps_zeta=s.eps_zeta, occupied_threshold=s.occupied_threshold)
         self.belief = (OccupancyBelief(self.grid, p_hit=s.p_hit, p_miss=s.p_miss, tau=s.tau,
                                        tau_prime=s.tau_prime, occupied_threshold=s.occupied_threshold)
                        if self.exploration else None)
@@ -209,18 +247,11 @@ class CoverageParallelEnv(ParallelEnv):
         self._rest = RestMonitor(self.n, steps=s.rest_steps, tol=s.rest_tol, resolution=self.grid.resolution,
                                  radius=s.rest_wall, threshold=s.occupied_threshold)
         # the team's maps as observed, float32 channel-last (entropy / ln 2, occupancy, a zero
-        # channel for the robot's own cell): kept up to date at the cells the belief changed
+        # channel for the robots' cells): kept up to date at the cells the belief changed
         self._shared = np.zeros(self.grid.shape + (3,), np.float32)
         if not self.exploration:
             self._shared[..., 1] = ~self.grid.free
         self._ent32, self._occ32 = self._shared[..., 0], self._shared[..., 1]
-        self._build_spaces()
-        self._rng: np.random.Generator | None = None
-        self._renderer = None
-        self._overlay = None
-        self._viewer = None
-        self._warned_display = False
-        self._t = 0
         # explored cells of the truth (entropy < tau there), kept at the cells the belief
         # changed like the maps: the explored fraction is their count over the truth's
         self._explored_now = np.zeros(self.grid.shape[0] * self.grid.shape[1], bool)
@@ -232,7 +263,7 @@ class CoverageParallelEnv(ParallelEnv):
                             if self.exploration else None)
         self.truth_observable = truth
         self._n_truth = int(truth.sum())
-        self.geometry: TeamGeometry | None = None
+        self.geometry = None
 
     # ------------------------------------------------------------------ spaces
     def _build_spaces(self) -> None:
@@ -284,6 +315,13 @@ class CoverageParallelEnv(ParallelEnv):
     def reset(self, seed: int | None = None, options: dict | None = None):
         if seed is not None or self._rng is None:
             self._rng = np.random.default_rng(seed)
+        if self._procedural is not None:
+            # a procedural scenario draws its episode's map first (or keeps the pinned one)
+            pinned = self.spec_.map_seed
+            index = int(pinned) if pinned is not None else int(self._rng.integers(MAP_INDICES))
+            if index != self.map_index:
+                self.map_index = index
+                self._build_world(self._draw_map(index))
         options = dict(options or {})
         poses = options.pop("poses", None)
         if options:  # other keys are ignored, as Gymnasium envs do (PettingZoo's test sends some)

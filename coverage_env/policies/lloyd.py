@@ -168,15 +168,10 @@ class GeodesicLloydPolicy:
         grid = env.grid
         self.shape = grid.shape
         self.h = float(grid.resolution)
-        self._known_free = None if self.exploration else grid.free.copy()
-        planner = TeamPlanner(grid.shape, grid.resolution, grid.origin, task=s.task,
-                              free=self._known_free, radii=s.radii(), tau=s.tau,
-                              eps_phi=s.eps_phi, eps_zeta=s.eps_zeta,
-                              occupied_threshold=s.occupied_threshold)
-        # the env's planner, when it computes the same geometry: its one-entry cache then
-        # holds this step's tessellation, which the env made for its reward
-        shared = getattr(env, "planner", None)
-        self.planner = shared if planner.compatible(shared) else planner
+        self._source = env
+        self._known_free = None
+        self.planner = None
+        self._attach()
         # layouts without the whole-grid maps: read them from env.state() (privileged)
         self._env = env if s.obs_layout != "global" else None
         self._n_cells = int(grid.shape[0] * grid.shape[1])
@@ -212,8 +207,31 @@ class GeodesicLloydPolicy:
                                          lookahead=lookahead)
         self.reset()
 
+    def _attach(self) -> None:
+        """The planner for the env's current map: the env's own (``env.planner``) when it
+        computes the same geometry, so its one-entry cache holds the step's tessellation the
+        env made for its reward; else one of the policy's.  A procedural scenario's reset may
+        bring a new map (coverage: new known free cells) and a new planner."""
+        env, s = self._source, self.scenario
+        grid = env.grid
+        free = None if self.exploration else np.asarray(grid.free)
+        shared = getattr(env, "planner", None)
+        if self.planner is not None and shared is self.planner:
+            return
+        if (self.planner is not None and shared is None and
+                (self.exploration or np.array_equal(free, self._known_free))):
+            return
+        self._known_free = None if free is None else free.copy()
+        planner = TeamPlanner(grid.shape, grid.resolution, grid.origin, task=s.task,
+                              free=self._known_free, radii=s.radii(), tau=s.tau,
+                              eps_phi=s.eps_phi, eps_zeta=s.eps_zeta,
+                              occupied_threshold=s.occupied_threshold)
+        self.planner = shared if planner.compatible(shared) else planner
+
     def reset(self) -> None:
-        """Forget the episode's state (call after ``env.reset``)."""
+        """Forget the episode's state (call after ``env.reset``; a procedural scenario's new
+        map is taken up here)."""
+        self._attach()
         self._robots = {a: _Robot() for a in self.agents}
         self._t = 0
         self.stop.reset()

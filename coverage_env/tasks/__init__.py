@@ -12,7 +12,8 @@ per-step geometry (tessellation, coverage functional, reference velocities).
   criterion that ends coverage episodes.
 """
 
-from .scenarios import SCENARIOS, Scenario, get_scenario, scenario_names
+from .scenarios import SCENARIOS, Scenario, get_scenario, procedural_kind, scenario_names
 from .team import GridFrame, TeamGeometry, TeamPlanner
 
-__all__ = ["Scenario", "SCENARIOS", "get_scenario", "scenario_names", "GridFrame", "TeamGeometry", "TeamPlanner"]
+__all__ = ["Scenario", "SCENARIOS", "get_scenario", "scenario_names", "procedural_kind", "GridFrame", "TeamGeometry",
+           "TeamPlanner"]

@@ -14,13 +14,20 @@ name                                    map   robots  task   sensor radius (m)  
 ``office_exploration`` (v1)             office   4    expl.  4.0                         1500
 ``office_exploration_heterogeneous``    office   4    expl.  2.5, 4.0, 3.0, 5.0 (power)  1500
 (v1)
+``procedural_office_exploration`` (v0)  drawn    4    expl.  4.0                         1500
+``procedural_office_coverage`` (v0)     drawn    4    cover  4.0                         400
+``procedural_obstacles_coverage`` (v0)  drawn    3    cover  4.0                         300
 ``willow_exploration`` (v0)             willow   4    expl.  4.0 (0.2 m grid)            20000
 ``intel_exploration`` (v0)              intel    4    expl.  4.0 (0.2 m grid)            6000
 ``levine_exploration`` (v0)             levine   4    expl.  4.0 (0.2 m grid)            1500
 ``stata_exploration`` (v0)              stata    4    expl.  4.0 (0.2 m grid)            6000
 ======================================  ====  ======  =====  ==========================  ====
 
-The real floor plans travel inside the package (``coverage_env/assets/maps``, each with its
+The procedural scenarios draw a new map at each ``reset(seed)`` (an office of rooms,
+corridors and furniture, 16 m x 12 m; a hall of boxes and round obstacles, 10 m x 10 m:
+:mod:`coverage_env.maps.procedural`) from the ``map_split`` (``"train"`` by default,
+``"test"`` held out), or keep the one ``map_seed`` pins; the grid's shape is fixed per
+scenario, so the spaces are too.  The real floor plans travel inside the package (``coverage_env/assets/maps``, each with its
 licence and attribution); ``max_cycles`` is what the reference policy needs to finish each.
 
 What ``H`` is: on coverage tasks the paper's eq. 1 with ``phi = 1`` on the known map's free
@@ -46,6 +53,8 @@ A scenario's version moves whenever its episodes, rewards or observations change
   exploration could score a negative return); ``agent_id``, ``teammates``, channel 2 as
   above.  v0: the paper's whole-grid ``H``.
 * ``office_exploration_heterogeneous`` -- v1: as ``office_exploration`` v1.  v0: as v0 above.
+* ``procedural_office_exploration``, ``procedural_office_coverage``,
+  ``procedural_obstacles_coverage`` -- v0: a map per reset from the train or test split.
 * ``willow_exploration``, ``intel_exploration``, ``levine_exploration``,
   ``stata_exploration`` -- v0: the packaged real floor plans, with the settings the real-map
   runs used (0.2 m planning grid, Levine's ``free_thresh`` 0.1), the grid cut to the floor.
@@ -55,7 +64,9 @@ Examples
 >>> from coverage_env.tasks import get_scenario, scenario_names
 >>> scenario_names()[:4]
 ['l_shape_coverage', 'office_coverage', 'office_exploration', 'office_exploration_heterogeneous']
->>> scenario_names()[4:]
+>>> scenario_names()[4:7]
+['procedural_office_exploration', 'procedural_office_coverage', 'procedural_obstacles_coverage']
+>>> scenario_names()[7:]
 ['willow_exploration', 'intel_exploration', 'levine_exploration', 'stata_exploration']
 >>> s = get_scenario("office_exploration", n_robots=2)
 >>> s.n_robots, s.task, s.radii()
@@ -71,9 +82,23 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
-__all__ = ["Scenario", "SCENARIOS", "get_scenario", "scenario_names"]
+__all__ = ["Scenario", "SCENARIOS", "get_scenario", "scenario_names", "procedural_kind"]
 
 _TASKS = ("coverage", "exploration")
+_SPLITS = ("train", "test")
+_PROCEDURAL = ("office", "obstacles")
+
+
+def procedural_kind(map_name) -> str | None:
+    """``"office"`` / ``"obstacles"`` for ``map="procedural:<kind>"``, ``None`` for a map
+    that is loaded (a name or a path); a ``ValueError`` for an unknown kind."""
+    if not isinstance(map_name, str) or not map_name.startswith("procedural:"):
+        return None
+    kind = map_name.split(":", 1)[1]
+    if kind not in _PROCEDURAL:
+        raise ValueError(f"unknown procedural map {map_name!r}; use one of "
+                         f"{', '.join('procedural:' + k for k in _PROCEDURAL)}")
+    return kind
 _LAYOUTS = ("global", "egocentric", "flat")
 
 
@@ -89,7 +114,9 @@ class Scenario:
         ``coverage``: the map is known, ``phi = 1``; ``exploration``: the map is unknown,
         ``phi`` and the metric come from the team's occupancy belief (eq. 10).
     map : str
-        A built-in map name (``lshape``, ``office``) or a path to a ROS ``map_server`` YAML.
+        A packaged map's name (``lshape``, ``office``, ``willow``, ``intel``, ``levine``,
+        ``stata``), a path to a ROS ``map_server`` YAML, or ``procedural:office`` /
+        ``procedural:obstacles`` (a new map each reset, see ``map_split``).
     n_robots : int
     sensor_radius : float or tuple of float
         Lidar range (m) of each robot, its sensor footprint; distinct values make the
@@ -131,6 +158,18 @@ class Scenario:
         space touching the map's edge when keeping the largest free component.
     render_size : int
         Height in pixels of each half of the ``rgb_array`` frame.
+    map_split : {"train", "test"}
+        Procedural maps (``map="procedural:office"`` or ``"procedural:obstacles"``): the
+        split each ``reset`` draws its map from (:func:`coverage_env.maps.procedural.map_seed`:
+        two disjoint streams, so no test map is ever trained on).
+    map_seed : int, optional
+        Procedural maps: pin the map of this index of the split for every episode (an
+        evaluation on a fixed set); by default each ``reset(seed)`` draws an index from the
+        env's generator, so the seed fixes the map too.
+    map_params : tuple of (str, value) pairs
+        Procedural maps: the generator's keyword arguments
+        (:func:`~coverage_env.maps.procedural.office_map`,
+        :func:`~coverage_env.maps.procedural.obstacles_map`); a ``dict`` is accepted.
     """
 
     name: str
@@ -161,6 +200,9 @@ class Scenario:
     free_thresh: float | None = None
     exclude_border: bool = False
     render_size: int = 360
+    map_split: str = "train"
+    map_seed: int | None = None
+    map_params: tuple = ()
     _fixed: tuple = field(default=("name", "version", "description", "task"), repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -189,6 +231,15 @@ class Scenario:
             raise ValueError(f"explore_done must be in (0, 1], got {self.explore_done!r}")
         if not (self.rest_tol > 0 and self.rest_wall >= 0):
             raise ValueError(f"need rest_tol > 0 and rest_wall >= 0, got {self.rest_tol!r}, {self.rest_wall!r}")
+        kind = procedural_kind(self.map)
+        if self.map_split not in _SPLITS:
+            raise ValueError(f"map_split must be one of {_SPLITS}, got {self.map_split!r}")
+        if kind is None and (self.map_seed is not None or self.map_params):
+            raise ValueError("map_seed and map_params apply to procedural maps only "
+                             f"(map='procedural:office' or 'procedural:obstacles'), not map={self.map!r}")
+        if self.map_seed is not None and (isinstance(self.map_seed, bool) or int(self.map_seed) != self.map_seed
+                                          or self.map_seed < 0):
+            raise ValueError(f"map_seed must be a non-negative integer, got {self.map_seed!r}")
         if self.window < 8 or self.lidar_rays < 4 or self.rest_steps < 1 or self.render_size < 64:
             raise ValueError("window >= 8, lidar_rays >= 4, rest_steps >= 1, render_size >= 64")
 
@@ -220,6 +271,8 @@ class Scenario:
             o["sensor_radius"] = tuple(float(x) for x in o["sensor_radius"])
         if "external" in o:
             o["external"] = tuple(int(x) for x in o["external"])
+        if isinstance(o.get("map_params"), dict):
+            o["map_params"] = tuple(sorted(o["map_params"].items()))
         # a per-robot radius tuple follows a change of team size when it was uniform
         if "n_robots" in o and "sensor_radius" not in o and not isinstance(self.sensor_radius, (int, float)):
             raise ValueError("this scenario has one sensor radius per robot: pass sensor_radius "
@@ -253,6 +306,23 @@ SCENARIOS: dict[str, Scenario] = {
             n_robots=4, sensor_radius=(2.5, 4.0, 3.0, 5.0), external=(0,), max_cycles=1500,
             description="As office_exploration with four sensor radii (power cells) and robot 0 "
                         "driven from outside the team (the paper's Fig. 10).",
+        ),
+        Scenario(
+            name="procedural_office_exploration", version=0, task="exploration", map="procedural:office",
+            n_robots=4, max_cycles=1500,
+            description="A procedural office (16 m x 12 m: rooms, corridors, doors, furniture; 320 x 240 "
+                        "cells) drawn per reset from the split, unknown map.",
+        ),
+        Scenario(
+            name="procedural_office_coverage", version=0, task="coverage", map="procedural:office",
+            n_robots=4, max_cycles=400,
+            description="A procedural office drawn per reset from the split, known map, uniform density.",
+        ),
+        Scenario(
+            name="procedural_obstacles_coverage", version=0, task="coverage", map="procedural:obstacles",
+            n_robots=3, max_cycles=300,
+            description="A procedural hall (10 m x 10 m, boxes and round obstacles, like the paper's Fig. 4 "
+                        "room; 200 x 200 cells) drawn per reset from the split, known map.",
         ),
         Scenario(
             name="willow_exploration", version=0, task="exploration", map="willow", n_robots=4,
