@@ -9,6 +9,11 @@ for ``external`` robots.  Registry names:
 - ``discrete_search``: :class:`DiscreteSearchPolicy` (Durham, Carli, Frasca, Bullo 2012)
 - ``frontier``: :class:`FrontierPolicy` (ROS explore_lite style)
 - ``random``: :class:`RandomWalkPolicy` (random walk with wall avoidance)
+- ``learned``, ``imitation``, ``ppo``: the shared-parameter networks of :mod:`baselines.learned`
+  (imitation of the reference with DAgger; independent PPO from the reward; ``learned`` the
+  better of the two on the held-out maps), each loading its checkpoint shipped in
+  ``baselines/learned/checkpoints``; they need torch (``pip install -e ".[learn]"``), the
+  rest of the package does not
 
 ``python -m baselines.evaluate`` compares them (see :mod:`baselines.evaluate`).
 
@@ -16,7 +21,7 @@ Examples
 --------
 >>> import coverage_env, baselines
 >>> baselines.policy_names()
-['geodesic_lloyd', 'euclidean_lloyd', 'discrete_search', 'frontier', 'random']
+['geodesic_lloyd', 'euclidean_lloyd', 'discrete_search', 'frontier', 'random', 'learned', 'imitation', 'ppo']
 >>> env = coverage_env.parallel_env("l_shape_coverage", max_cycles=3)
 >>> obs, _ = env.reset(seed=0)
 >>> policy = baselines.make_policy("euclidean_lloyd", env)
@@ -32,10 +37,11 @@ from coverage_env.policies import GeodesicLloydPolicy
 from .discrete_search import DiscreteSearchPolicy
 from .euclidean_lloyd import EuclideanLloydPolicy
 from .frontier import FrontierPolicy
+from .learned import BestLearnedPolicy, ImitationPolicy, PPOPolicy
 from .random_walk import RandomWalkPolicy
 
 __all__ = ["GeodesicLloydPolicy", "EuclideanLloydPolicy", "DiscreteSearchPolicy", "FrontierPolicy",
-           "RandomWalkPolicy", "POLICIES", "policy_names", "make_policy"]
+           "RandomWalkPolicy", "BestLearnedPolicy", "ImitationPolicy", "PPOPolicy", "POLICIES", "policy_names", "make_policy"]
 
 POLICIES = {
     "geodesic_lloyd": GeodesicLloydPolicy,
@@ -43,6 +49,9 @@ POLICIES = {
     "discrete_search": DiscreteSearchPolicy,
     "frontier": FrontierPolicy,
     "random": RandomWalkPolicy,
+    "learned": BestLearnedPolicy,
+    "imitation": ImitationPolicy,
+    "ppo": PPOPolicy,
 }
 
 

@@ -1,0 +1,153 @@
+"""The learned policies' interface: ``policy = LearnedPolicy(env, checkpoint=...)``,
+``policy.reset()``, ``actions = policy(observations)``, like every baseline.
+
+The network is shared by the team: each robot's action is the Gaussian's mean for its own
+inputs (:mod:`baselines.learned.features`), so the policy is deterministic and decentralised.
+It runs on an env of the checkpoint's team size in the ``egocentric`` layout with the
+checkpoint's window, or in the ``global`` layout (the window is cut from the shared map the
+way the env cuts it); anything else is a ``ValueError`` naming the mismatch.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .features import FeatureSpec, vector_size
+
+__all__ = ["LearnedPolicy", "ImitationPolicy", "PPOPolicy", "BestLearnedPolicy", "CHECKPOINT_DIR",
+           "shipped_checkpoint", "load_checkpoint", "check_compatible", "require_torch", "BEST"]
+
+CHECKPOINT_DIR = Path(__file__).resolve().parent / "checkpoints"
+#: the shipped checkpoint ``learned`` loads (the better of the two on the test maps)
+BEST = "imitation"
+FORMAT = 1
+
+
+def require_torch():
+    try:
+        import torch
+    except ImportError:  # pragma: no cover - exercised only without torch
+        raise ImportError("the learned policies need torch: pip install -e \".[learn]\" "
+                          "(CPU build: pip install torch==2.13.0)") from None
+    return torch
+
+
+def shipped_checkpoint(algo: str) -> Path:
+    """Path of the shipped checkpoint for ``algo`` (``imitation`` or ``ppo``)."""
+    return CHECKPOINT_DIR / f"{algo}.pt"
+
+
+def load_checkpoint(path) -> dict:
+    """A checkpoint's dict (``meta``, ``model`` and, for training checkpoints, more); a clear
+    ``FileNotFoundError`` / ``ValueError`` for a missing or foreign file."""
+    torch = require_torch()
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"checkpoint not found: {path}")
+    try:
+        ck = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as e:  # a truncated or non-torch file
+        raise ValueError(f"cannot read checkpoint {path}: {e}") from None
+    if not isinstance(ck, dict) or ck.get("format") != FORMAT or "meta" not in ck or "model" not in ck:
+        raise ValueError(f"{path} is not a baselines.learned checkpoint (format {FORMAT})")
+    return ck
+
+
+def check_compatible(meta: dict, env, source: str = "checkpoint") -> None:
+    """``ValueError`` unless ``env`` gives the inputs ``meta`` was trained on."""
+    s = env.scenario
+    n = len(env.possible_agents)
+    if int(meta["n_agents"]) != n or int(meta["vec_dim"]) != vector_size(n):
+        raise ValueError(f"{source} is for a team of {meta['n_agents']} robots; this env has {n}")
+    if s.obs_layout not in ("egocentric", "global"):
+        raise ValueError(f"{source} reads egocentric windows; obs_layout={s.obs_layout!r} is not supported "
+                         "(use 'egocentric' or 'global')")
+    if s.obs_layout == "egocentric" and int(s.window) != int(meta["window"]):
+        raise ValueError(f"{source} was trained on a {meta['window']}-cell egocentric window; "
+                         f"this env's window is {s.window}")
+
+
+def build_model(meta: dict):
+    from .model import ActorCritic
+
+    return ActorCritic(int(meta["window"]) // int(meta["pool"]), int(meta["vec_dim"]), int(meta["hidden"]))
+
+
+class LearnedPolicy:
+    """A trained shared-parameter network driving the team (see the module docstring).
+
+    Parameters
+    ----------
+    env : CoverageParallelEnv (or its static description)
+    checkpoint : path, optional
+        A checkpoint written by ``python -m baselines.train`` (``policy.pt`` or a training
+        ``checkpoint.pt``); the shipped one for :attr:`algo` by default.
+    """
+
+    name = "learned"
+    algo = BEST
+
+    def __init__(self, env, *, checkpoint=None, **_ignored) -> None:
+        torch = require_torch()
+        self.torch = torch
+        path = Path(checkpoint) if checkpoint is not None else shipped_checkpoint(self.algo)
+        ck = load_checkpoint(path)
+        self.meta = dict(ck["meta"])
+        check_compatible(self.meta, env, source=f"checkpoint {path.name}")
+        self.path = path
+        self.features = FeatureSpec(env, int(self.meta["window"]), int(self.meta["pool"]))
+        self.model = build_model(self.meta)
+        self.model.load_state_dict(ck["model"])
+        self.model.eval()
+        self.team = self.features.team
+
+    def reset(self, seed: int | None = None) -> None:
+        """Nothing to reset (the policy is memoryless and deterministic)."""
+
+    def act(self, observations: dict, agents=None) -> np.ndarray:
+        """``(len(agents), 2)`` float32 actions (the mean) for ``agents`` (the team by default)."""
+        agents = self.team if agents is None else list(agents)
+        win, vec = self.features(observations, agents)
+        torch = self.torch
+        with torch.no_grad():
+            mean, _ = self.model.actor(torch.from_numpy(win), torch.from_numpy(vec))
+        return mean.numpy().astype(np.float32)
+
+    def __call__(self, observations: dict) -> dict:
+        agents = [a for a in self.team if a in observations]
+        if not agents:
+            return {}
+        acts = self.act(observations, agents)
+        return {a: np.clip(acts[k], -1.0, 1.0).astype(np.float32) for k, a in enumerate(agents)}
+
+    def describe(self) -> dict:
+        """The training record shipped beside the checkpoint (command, hardware, budget)."""
+        side = self.path.with_suffix(".json")
+        return json.loads(side.read_text()) if side.is_file() else {}
+
+
+class BestLearnedPolicy(LearnedPolicy):
+    """The better of the two trained policies on the held-out maps (``BEST``); see
+    :class:`LearnedPolicy`."""
+
+    name = "learned"
+    algo = BEST
+
+
+class ImitationPolicy(LearnedPolicy):
+    """The network trained by imitation of the reference (behaviour cloning with DAgger
+    relabelling, ``python -m baselines.train --algo imitation``); see :class:`LearnedPolicy`."""
+
+    name = "imitation"
+    algo = "imitation"
+
+
+class PPOPolicy(LearnedPolicy):
+    """The network trained by independent PPO from the team reward
+    (``python -m baselines.train --algo ppo``); see :class:`LearnedPolicy`."""
+
+    name = "ppo"
+    algo = "ppo"

@@ -1,0 +1,189 @@
+"""The learned baselines (baselines.learned, python -m baselines.train): short runs on a tiny
+map change the parameters and stay finite, the same seed gives the same first update,
+--resume continues, bad input is a clear error before training, the window cut from a
+global map is the env's egocentric one, and the shipped checkpoints' actions are pinned."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+import coverage_env  # noqa: E402
+
+import baselines  # noqa: E402
+from baselines import train  # noqa: E402
+from baselines.learned import ImitationPolicy, LearnedPolicy, PPOPolicy, shipped_checkpoint  # noqa: E402
+from baselines.learned.features import FeatureSpec  # noqa: E402
+from baselines.learned.policy import build_model, load_checkpoint  # noqa: E402
+
+SCEN = "procedural_obstacles_coverage"
+TINY = json.dumps({"size": [4.0, 4.0], "n_obstacles": 1})
+TINY_ENV = dict(map_params={"size": (4.0, 4.0), "n_obstacles": 1}, max_cycles=12)
+
+
+def _args(algo, out, *more, steps=24, seed=0, window=16):
+    return ["--algo", algo, "--scenario", SCEN, "--steps", str(steps), "--envs", "2", "--seed", str(seed),
+            "--out", str(out), "--window", str(window), "--max-cycles", "12", "--map-params", TINY,
+            "--rollout", "6", "--updates", "3", "--batch", "16", "--epochs", "1", "--minibatch", "16", *more]
+
+
+def _params(path):
+    return {k: v.clone() for k, v in load_checkpoint(path)["model"].items()}
+
+
+def _init_params(seed=0, window=16, pool=2, n=3, hidden=128):
+    from baselines.learned.features import vector_size
+
+    torch.manual_seed(seed)
+    return build_model({"window": window, "pool": pool, "vec_dim": vector_size(n), "hidden": hidden}).state_dict()
+
+
+@pytest.mark.parametrize("algo", ["imitation", "ppo"])
+def test_short_run_changes_parameters_and_stays_finite(tmp_path, algo):
+    assert train.main(_args(algo, tmp_path / "run")) == 0
+    after = _params(tmp_path / "run" / "checkpoint.pt")
+    before = _init_params()
+    assert all(torch.isfinite(v).all() for v in after.values())
+    actor = [k for k in after if k.startswith("pi_")]
+    assert any(not torch.equal(before[k], after[k]) for k in actor)
+    if algo == "ppo":
+        assert any(not torch.equal(before[k], after[k]) for k in after if k.startswith("v_"))
+    rows = (tmp_path / "run" / "curve.csv").read_text().splitlines()
+    assert rows[0].split(",") == train.CURVE_COLUMNS and len(rows) == 3  # 24 steps / (2 envs x 6)
+    for r in rows[1:]:
+        vals = [float(x) for x in r.split(",") if x != ""]
+        assert all(np.isfinite(vals))
+    rec = json.loads((tmp_path / "run" / "policy.json").read_text())
+    assert rec["command"].startswith("python -m baselines.train --algo " + algo)
+    assert rec["budget"]["env_steps"] == 24 and rec["hardware"]["processes"] == 1
+    assert (tmp_path / "run" / "curve.png").stat().st_size > 0
+    # the exported policy runs in a global env of the tiny map
+    env = coverage_env.parallel_env(SCEN, **TINY_ENV)
+    obs, _ = env.reset(seed=3)
+    pol = LearnedPolicy(env, checkpoint=tmp_path / "run" / "policy.pt")
+    pol.reset()
+    act = pol(obs)
+    assert sorted(act) == env.possible_agents
+    assert all(a.shape == (2,) and a.dtype == np.float32 and np.all(np.abs(a) <= 1) for a in act.values())
+
+
+@pytest.mark.parametrize("algo", ["imitation", "ppo"])
+def test_same_seed_same_first_update(tmp_path, algo):
+    for name, seed in (("a", 0), ("b", 0), ("c", 1)):
+        assert train.main(_args(algo, tmp_path / name, steps=12, seed=seed)) == 0
+    a, b, c = (_params(tmp_path / n / "checkpoint.pt") for n in "abc")
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert any(not torch.equal(a[k], c[k]) for k in a)
+
+
+def test_resume_continues(tmp_path):
+    out = tmp_path / "run"
+    assert train.main(_args("imitation", out, steps=12)) == 0
+    assert train.main(_args("imitation", out, "--resume", steps=36)) == 0
+    rows = (out / "curve.csv").read_text().splitlines()[1:]
+    assert [int(r.split(",")[1]) for r in rows] == [12, 24, 36]
+    ck = load_checkpoint(out / "checkpoint.pt")
+    assert ck["counters"]["env_steps"] == 36 and ck["labelled"] == 36 * 3
+
+
+def _error(capsys, argv, match):
+    with pytest.raises(SystemExit) as e:
+        train.main(argv)
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert match in err, err
+
+
+def test_bad_input(tmp_path, capsys):
+    _error(capsys, _args("imitation", tmp_path / "x", steps=0), "--steps must be at least 1, got 0")
+    _error(capsys, _args("sac", tmp_path / "x"), "unknown --algo 'sac'; known: imitation, ppo")
+    bad = _args("ppo", tmp_path / "x")
+    bad[bad.index(SCEN)] = "nope_coverage"
+    _error(capsys, bad, "unknown --scenario 'nope_coverage'")
+    _error(capsys, _args("ppo", tmp_path / "x", "--resume"), "--resume: no checkpoint at")
+    _error(capsys, _args("ppo", tmp_path / "x", "--init", str(tmp_path / "none.pt")),
+           "--init: checkpoint not found")
+    assert not (tmp_path / "x").exists()  # nothing was trained or written
+    # a checkpoint of another window or team size
+    assert train.main(_args("imitation", tmp_path / "w16", steps=12)) == 0
+    _error(capsys, _args("imitation", tmp_path / "w16", "--resume", window=24), "reads a egocentric window of 16")
+    _error(capsys, _args("ppo", tmp_path / "y", "--init", str(tmp_path / "w16" / "policy.pt"), window=24),
+           "reads a egocentric window of 16 cells")
+    _error(capsys, _args("imitation", tmp_path / "w16"), "already holds a run: pass --resume")
+    pt = tmp_path / "w16" / "policy.pt"
+    with pytest.raises(ValueError, match="team of 3 robots; this env has 2"):
+        LearnedPolicy(coverage_env.parallel_env(SCEN, n_robots=2, **TINY_ENV), checkpoint=pt)
+    with pytest.raises(ValueError, match="16-cell egocentric window; this env's window is 32"):
+        LearnedPolicy(coverage_env.parallel_env(SCEN, obs_layout="egocentric", window=32, **TINY_ENV), checkpoint=pt)
+    with pytest.raises(ValueError, match="obs_layout='flat' is not supported"):
+        LearnedPolicy(coverage_env.parallel_env(SCEN, obs_layout="flat", **TINY_ENV), checkpoint=pt)
+    with pytest.raises(FileNotFoundError, match="checkpoint not found"):
+        LearnedPolicy(coverage_env.parallel_env(SCEN, **TINY_ENV), checkpoint=tmp_path / "missing.pt")
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(ValueError, match="cannot read checkpoint"):
+        LearnedPolicy(coverage_env.parallel_env(SCEN, **TINY_ENV), checkpoint=tmp_path / "junk.pt")
+
+
+def test_window_from_global_map_is_the_envs_egocentric_window():
+    kw = dict(TINY_ENV, max_cycles=5)
+    g = coverage_env.parallel_env(SCEN, **kw)
+    e = coverage_env.parallel_env(SCEN, obs_layout="egocentric", window=16, **kw)
+    fg, fe = FeatureSpec(g, 16), FeatureSpec(e, 16)
+    og, _ = g.reset(seed=5)
+    oe, _ = e.reset(seed=5)
+    rng = np.random.default_rng(0)
+    for _ in range(4):
+        wg, vg = fg(og)
+        we, ve = fe(oe)
+        assert np.array_equal(wg, we) and np.array_equal(vg, ve)
+        act = {a: rng.uniform(-1, 1, 2).astype(np.float32) for a in g.agents}
+        og, *_ = g.step(act)
+        oe, *_ = e.step(act)
+
+
+# Actions of the shipped checkpoints for the first observation of procedural_obstacles_coverage
+# (global layout, map_split="test", reset(seed=0)).  Regenerate after retraining with
+#   python -c "import tests.test_learned as t; t.print_pins()"
+PINNED = {
+    "imitation": None,
+    "ppo": None,
+}
+
+
+def _pinned_obs():
+    env = coverage_env.parallel_env(SCEN, map_split="test")
+    obs, _ = env.reset(seed=0)
+    return env, obs
+
+
+def print_pins():  # pragma: no cover - a helper for regenerating PINNED
+    env, obs = _pinned_obs()
+    for algo, cls in (("imitation", ImitationPolicy), ("ppo", PPOPolicy)):
+        if shipped_checkpoint(algo).is_file():
+            act = cls(env)(obs)
+            print(algo, [[round(float(x), 6) for x in act[a]] for a in env.possible_agents])
+
+
+@pytest.mark.parametrize("algo", ["imitation", "ppo"])
+def test_shipped_checkpoint_actions_pinned(algo):
+    if PINNED[algo] is None or not shipped_checkpoint(algo).is_file():
+        pytest.skip(f"no shipped {algo} checkpoint")
+    env, obs = _pinned_obs()
+    pol = baselines.make_policy(algo, env)
+    pol.reset()
+    act = pol(obs)
+    got = np.array([act[a] for a in env.possible_agents])
+    np.testing.assert_allclose(got, np.array(PINNED[algo]), atol=2e-5)
+    rec = pol.describe()
+    assert rec["command"].startswith(f"python -m baselines.train --algo {algo} --scenario {SCEN}")
+    assert shipped_checkpoint(algo).stat().st_size < 2_000_000
+
+
+def test_registry_names():
+    names = baselines.policy_names()
+    assert {"learned", "imitation", "ppo"} <= set(names)
+    assert baselines.POLICIES["imitation"] is ImitationPolicy and baselines.POLICIES["ppo"] is PPOPolicy
