@@ -48,7 +48,9 @@ from __future__ import annotations
 
 import argparse
 import csv
+import errno
 import inspect
+import io
 import json
 import math
 import os
@@ -67,7 +69,9 @@ CSV_COLUMNS = ["scenario", "policy", "seed", "steps", "final_H", "H0", "H_over_H
                "ms_per_step", "terminated", "sim_failure", "max_cycles", "map_index"]
 #: fields that depend on the machine, not on the episode (left out of comparisons)
 TIMING_FIELDS = ("ms_per_step", "wall_s")
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+#: the most seeds one sweep takes (a typo like 0-100000000 is refused before anything runs)
+MAX_SEEDS = 100_000
 
 
 # ---------------------------------------------------------------------- one episode
@@ -201,10 +205,34 @@ def first_reached(explored, thresholds=THRESHOLDS) -> dict:
 
 
 def _config(scenario, policy, seed, max_cycles, split=None) -> dict:
-    cfg = {"scenario": scenario, "policy": policy, "seed": int(seed), "max_cycles": int(max_cycles)}
+    """What defines an episode: a stored record with another config is run again (the
+    scenario's id with its version, the policy's name and default settings, the package's
+    version, the seed, the length and the split)."""
+    import coverage_env
+    from coverage_env.tasks import get_scenario
+
+    cfg = {"scenario": scenario, "scenario_id": get_scenario(scenario).id, "policy": policy,
+           "policy_settings": _policy_settings(policy), "package": coverage_env.__version__,
+           "seed": int(seed), "max_cycles": int(max_cycles)}
     if split is not None:
         cfg["map_split"] = split
     return cfg
+
+
+def _policy_settings(policy: str) -> str:
+    """The policy class's constructor defaults, as text (a changed default redoes its episodes)."""
+    from . import POLICIES
+
+    cls = POLICIES.get(policy)
+    if cls is None:
+        return ""
+    try:
+        sig = inspect.signature(cls.__init__)
+    except (TypeError, ValueError):
+        return cls.__qualname__
+    parts = [f"{k}={v.default!r}" for k, v in sig.parameters.items()
+             if v.default is not inspect.Parameter.empty and v.kind is not v.VAR_KEYWORD]
+    return f"{cls.__module__}.{cls.__qualname__}(" + ", ".join(parts) + ")"
 
 
 def scenario_label(scenario: str, split: str | None) -> str:
@@ -251,6 +279,8 @@ def parse_seeds(text: str) -> list[int]:
         b = int(m.group(2)) if m.group(2) is not None else a
         if b < a:
             raise ValueError(f"malformed seed range {part!r}: the end is below the start")
+        if b - a + 1 + len(out) > MAX_SEEDS:
+            raise ValueError(f"seeds {text!r} ask for more than {MAX_SEEDS:,} episodes per scenario and policy")
         out.update(range(a, b + 1))
     return sorted(out)
 
@@ -314,7 +344,78 @@ def _validate(args, parser) -> tuple[list[str], list[str], list[int], Path]:
             import ray  # noqa: F401
         except ImportError:
             parser.error('--ray needs Ray: pip install -e ".[ray]" (or pip install "ray>=2.9")')
+    problem = _unwritable(out)  # last: a bad argument leaves no folder behind
+    if problem:
+        parser.error(f"--out {str(out)!r}: {problem}")
     return scenarios, policies, seeds, out
+
+
+def _unwritable(out: Path) -> str | None:
+    """Why the sweep could not write into ``out`` (checked before the first episode), or
+    ``None``: it is made if missing, and a probe file is written and removed."""
+    if out.exists() and not out.is_dir():
+        return "exists and is not a folder"
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / f".write_probe.{os.getpid()}"
+        probe.write_bytes(b"ok")
+        probe.unlink()
+    except OSError as e:
+        return f"cannot write there ({e.strerror or e})"
+    return None
+
+
+class SweepLock:
+    """One sweep at a time per output folder (``OUT/.sweep.lock``, an advisory lock the OS
+    drops when the process ends, killed or not): a second sweep into the same folder stops at
+    once with the first one's pid instead of racing it for the same files."""
+
+    def __init__(self, out: Path) -> None:
+        self.path = Path(out) / ".sweep.lock"
+        self._f = None
+
+    def __enter__(self):
+        import fcntl
+
+        self._f = open(self.path, "a+")
+        try:
+            fcntl.flock(self._f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as e:
+            self._f.seek(0)
+            holder = self._f.read().strip() or "another process"
+            self._f.close()
+            self._f = None
+            if e.errno in (errno.EAGAIN, errno.EACCES, errno.EWOULDBLOCK):
+                raise RuntimeError(f"another sweep ({holder}) is writing to {self.path.parent}; wait for it or "
+                                   "use another --out") from None
+            raise
+        self._f.seek(0)
+        self._f.truncate()
+        self._f.write(f"pid {os.getpid()}")
+        self._f.flush()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._f is not None:
+            self._f.close()  # releases the lock
+            self._f = None
+
+
+def _worker_init(parent: int) -> None:
+    """Worker processes: leave SIGINT to the parent (which lets running episodes finish), and
+    exit when the parent is gone (killed with SIGKILL: no orphan keeps computing)."""
+    import signal
+    import threading
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    def watch() -> None:
+        while True:
+            if os.getppid() != parent:
+                os._exit(1)
+            time.sleep(0.5)
+
+    threading.Thread(target=watch, daemon=True).start()
 
 
 # ---------------------------------------------------------------------- the sweep
@@ -328,16 +429,37 @@ def _load_done(path: Path, config: dict) -> dict | None:
         rec = json.loads(path.read_text())
     except (OSError, ValueError):
         return None
-    if rec.get("format") != FORMAT_VERSION or rec.get("config") != config:
+    if not isinstance(rec, dict) or rec.get("format") != FORMAT_VERSION or rec.get("config") != config:
         return None
+    m, tr = rec.get("metrics"), rec.get("traces")
+    if not (isinstance(m, dict) and all(k in m for k in CSV_COLUMNS) and isinstance(tr, dict)
+            and isinstance(tr.get("H"), list) and isinstance(tr.get("explored_fraction"), list)):
+        return None  # a malformed record (cut, hand-edited, another tool's): run it again
     return rec
 
 
 def _write_json(path: Path, record: dict) -> None:
+    _write_atomic(path, json.dumps(record, indent=1, allow_nan=True))
+
+
+def _write_atomic(path: Path, text: str | bytes) -> None:
+    """Write ``path`` through a temporary file of this process's own name and an atomic
+    rename: an interrupted or failed write (a full disk) leaves the old file whole."""
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(record, indent=1, allow_nan=True))
-    os.replace(tmp, path)  # atomic: an interrupted write leaves no half file
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{time.monotonic_ns()}.tmp")
+    try:
+        with open(tmp, "wb") as f:
+            f.write(text.encode() if isinstance(text, str) else text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
+        raise
 
 
 def _effective_max_cycles(scenario: str, max_cycles: int | None) -> int:
@@ -347,7 +469,7 @@ def _effective_max_cycles(scenario: str, max_cycles: int | None) -> int:
 
 
 def run_sweep(scenarios, policies, seeds, out, *, max_cycles=None, workers=1, use_ray=False,
-              ray_address=None, video=False, progress=True, split=None) -> list[dict]:
+              ray_address=None, video=False, progress=True, split=None, stats: dict | None = None) -> list[dict]:
     """Run the missing episodes of the sweep; return all its records (in sweep order).
 
     ``split``: the procedural scenarios' map split (``"test"`` rows are ``name[test]``)."""
@@ -374,6 +496,8 @@ def run_sweep(scenarios, policies, seeds, out, *, max_cycles=None, workers=1, us
                 if video:
                     job["video"] = str(out / "videos" / f"{label}__{po}__seed{seed}.mp4")
                 jobs.append(job)
+    if stats is not None:
+        stats["found"], stats["ran"] = len(records), len(jobs)
     bar = tqdm(total=len(jobs), desc="episodes", unit="ep", disable=not progress or not jobs,
                dynamic_ncols=True, file=sys.stderr)
 
@@ -394,10 +518,26 @@ def run_sweep(scenarios, policies, seeds, out, *, max_cycles=None, workers=1, us
             import concurrent.futures as cf
             import multiprocessing as mp
 
-            with cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as ex:
+            ex = cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
+                                        initializer=_worker_init, initargs=(os.getpid(),))
+            futs = {}
+            try:
                 futs = {ex.submit(_run_job, j): j for j in jobs}
                 for f in cf.as_completed(futs):
                     finish(futs[f], f.result())
+            except KeyboardInterrupt:
+                # Ctrl-C: no new episode starts; those running finish and are saved
+                for f in futs:
+                    f.cancel()
+                running = [f for f in futs if not f.cancelled()]
+                print(f"\ninterrupted: saving the {sum(not f.done() for f in running)} episodes still running "
+                      "(Ctrl-C again to abandon them)", file=sys.stderr)
+                for f in cf.as_completed(running):
+                    if not f.cancelled() and f.exception() is None:
+                        finish(futs[f], f.result())
+                raise
+            finally:
+                ex.shutdown(wait=True, cancel_futures=True)
         else:
             for j in jobs:
                 finish(j, _run_job(j))
@@ -445,12 +585,13 @@ def _fmt(v) -> str:
 
 
 def write_csv(records, path: Path) -> None:
-    with open(path, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(CSV_COLUMNS)
-        for rec in records:
-            m = rec["metrics"]
-            w.writerow([_fmt(m.get(c)) for c in CSV_COLUMNS])
+    buf = io.StringIO(newline="")
+    w = csv.writer(buf)
+    w.writerow(CSV_COLUMNS)
+    for rec in records:
+        m = rec["metrics"]
+        w.writerow([_fmt(m.get(c)) for c in CSV_COLUMNS])
+    _write_atomic(path, buf.getvalue())
 
 
 def _stats(values) -> dict:
@@ -509,7 +650,7 @@ def write_markdown(records, path: Path, command: str | None = None) -> None:
                 f"{_ms(st['explored_fraction'], 3)} | {_ms(st['path_length'], 0)} | "
                 f"{_ms(st['collisions'], 0)} | {_ms(st['ms_per_step'], 1)} |")
         lines.append("")
-    path.write_text("\n".join(lines))
+    _write_atomic(path, "\n".join(lines))
 
 
 def _padded(traces, length: int) -> np.ndarray:
@@ -557,7 +698,9 @@ def write_plots(records, out: Path) -> list[Path]:
         fig.suptitle(f"{sc}: mean over seeds, band = min-max")
         fig.tight_layout()
         p = Path(out) / f"{sc}.png"
-        fig.savefig(p, dpi=110)
+        buf = io.BytesIO()
+        fig.savefig(buf, dpi=110, format="png")
+        _write_atomic(p, buf.getvalue())
         plt.close(fig)
         paths.append(p)
     return paths
@@ -568,14 +711,25 @@ def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     scenarios, policies, seeds, out = _validate(args, parser)
-    records = run_sweep(scenarios, policies, seeds, out, max_cycles=args.max_cycles,
-                        workers=args.workers, use_ray=args.ray, ray_address=args.ray_address,
-                        video=args.video, progress=not args.no_progress, split=args.split)
-    write_csv(records, out / "summary.csv")
-    cmd = "python -m baselines.evaluate " + " ".join(sys.argv[1:] if argv is None else list(argv))
-    write_markdown(records, out / "summary.md", command=cmd)
-    write_plots(records, out)
-    print(f"{len(records)} episodes -> {out / 'summary.csv'}, {out / 'summary.md'}")
+    try:
+        with SweepLock(out):
+            stats: dict = {}
+            records = run_sweep(scenarios, policies, seeds, out, max_cycles=args.max_cycles,
+                                workers=args.workers, use_ray=args.ray, ray_address=args.ray_address,
+                                video=args.video, progress=not args.no_progress, split=args.split, stats=stats)
+            write_csv(records, out / "summary.csv")
+            cmd = "python -m baselines.evaluate " + " ".join(sys.argv[1:] if argv is None else list(argv))
+            write_markdown(records, out / "summary.md", command=cmd)
+            plots = write_plots(records, out)
+    except RuntimeError as e:
+        parser.exit(2, f"{parser.prog}: error: {e}\n")
+    except KeyboardInterrupt:
+        print("interrupted: the finished episodes are saved; run the same command again to resume",
+              file=sys.stderr)
+        return 130
+    print(f"{stats.get('found', 0)} episodes found done and skipped, {stats.get('ran', 0)} run")
+    for p in [out / "summary.csv", out / "summary.md", *plots]:
+        print(f"wrote {p}")
     return 0
 
 

@@ -207,7 +207,7 @@ def test_unknown_override_and_bad_start_poses():
     with pytest.raises(ValueError, match="unknown scenario"):
         coverage_env.parallel_env("office_explore")
     for bad in ({"rest_tol": 0.0}, {"rest_wall": -0.1}):
-        with pytest.raises(ValueError, match="rest_tol > 0 and rest_wall >= 0"):
+        with pytest.raises(ValueError, match="rest_tol must be > 0|rest_wall must be >= 0"):
             coverage_env.parallel_env("office_coverage", **bad)
     env = _env("l_shape_coverage")
     with pytest.raises(ValueError, match="floor"):

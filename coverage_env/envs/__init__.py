@@ -12,7 +12,17 @@ def parallel_env(scenario="office_exploration", render_mode=None, **overrides) -
 
 
 def env(scenario="office_exploration", render_mode=None, **overrides):
-    """The AEC version (PettingZoo's ``parallel_to_aec`` around :func:`parallel_env`)."""
-    from pettingzoo.utils.conversions import parallel_to_aec
+    """The AEC version (PettingZoo's ``parallel_to_aec`` around :func:`parallel_env`, with
+    each agent's action checked when it is given, so a bad one is refused at once and leaves
+    nothing behind; PettingZoo's own wrapper stores it and fails every later step)."""
+    from pettingzoo.utils import OrderEnforcingWrapper
+    from pettingzoo.utils.conversions import parallel_to_aec_wrapper
 
-    return parallel_to_aec(parallel_env(scenario, render_mode=render_mode, **overrides))
+    class _CheckedAEC(parallel_to_aec_wrapper):
+        def step(self, action):
+            agent = self.agent_selection
+            if not (self.terminations.get(agent) or self.truncations.get(agent)):
+                self.env.validate_action(agent, action)
+            super().step(action)
+
+    return OrderEnforcingWrapper(_CheckedAEC(parallel_env(scenario, render_mode=render_mode, **overrides)))

@@ -116,6 +116,8 @@ from __future__ import annotations
 
 import math
 import os
+import subprocess
+import sys
 import warnings
 from typing import Any
 
@@ -141,6 +143,9 @@ LN2 = math.log(2.0)
 INFO_KEYS = ("H", "H_k", "H_grid", "H_0", "H_ref", "explored_fraction", "collisions", "collisions_total",
              "reward_coverage", "reward_collision", "speed_ref", "rest_speed", "at_rest", "sim_failure",
              "step")
+
+#: How far (m) from the world's origin a map may reach: float32 observations resolve 8 mm there.
+MAX_WORLD = 1e5
 
 #: Procedural maps an unpinned reset draws from: indices ``0 .. MAP_INDICES - 1`` of the split.
 MAP_INDICES = 2 ** 31
@@ -218,6 +223,14 @@ class CoverageParallelEnv(ParallelEnv):
         if self.sim is not None:  # a new map: what is bound to the old MuJoCo model goes
             self.close()
         self._overlay = None
+        if s.cell_size is not None and s.cell_size < occ.resolution * (1 - 1e-9):
+            raise ValueError(f"cell_size {s.cell_size} m is finer than the map's resolution {occ.resolution} m: "
+                             "the planning grid can be the map's own (cell_size=None) or coarser")
+        corners = np.array([occ.local_to_world([x, y]) for x in (0.0, occ.size_m[0]) for y in (0.0, occ.size_m[1])])
+        if np.abs(corners).max() > MAX_WORLD:
+            raise ValueError(f"the map {s.map!r} reaches {np.abs(corners).max():.3g} m from the world's origin "
+                             f"(origin {tuple(occ.origin)}): observations are float32, so its coordinates must "
+                             f"stay within {MAX_WORLD:g} m (move the map's origin)")
         coarse = s.cell_size is not None and s.cell_size > occ.resolution * (1 + 1e-9)
         config = SceneConfig(wall_cell_size=s.cell_size if coarse else None,
                              exclude_border=s.exclude_border)
@@ -313,6 +326,11 @@ class CoverageParallelEnv(ParallelEnv):
 
     # ------------------------------------------------------------------ episode
     def reset(self, seed: int | None = None, options: dict | None = None):
+        if seed is not None and (isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer))
+                                 or seed < 0):
+            raise ValueError(f"seed must be None or a non-negative integer, got {seed!r} ({type(seed).__name__})")
+        if options is not None and not isinstance(options, dict):
+            raise ValueError(f"options must be a dict (or None), got {type(options).__name__}")
         if seed is not None or self._rng is None:
             self._rng = np.random.default_rng(seed)
         if self._procedural is not None:
@@ -414,15 +432,24 @@ class CoverageParallelEnv(ParallelEnv):
             raise KeyError(f"no action for agent(s) {missing}: every agent acts every step")
         cmd = np.zeros((self.n, 2))
         for a, act in actions.items():
-            v = np.asarray(act, dtype=np.float64)
-            if v.shape != (2,):
-                raise ValueError(f"action of {a} must have shape (2,), got {v.shape}")
-            if not np.all(np.isfinite(v)):
-                raise ValueError(f"action of {a} is not finite: {v.tolist()}")
-            cmd[self._index[a]] = np.clip(v, -1.0, 1.0)
+            cmd[self._index[a]] = self.validate_action(a, act)
         cmd[:, 0] *= self.max_linear
         cmd[:, 1] *= self.max_angular
         return cmd
+
+    def validate_action(self, agent: str, action) -> np.ndarray:
+        """The action of ``agent`` as float64 ``(forward, turn)`` clipped to ``[-1, 1]``; a
+        clear error for anything else (the one check of actions: ``step`` and the AEC env's
+        per-agent step use it)."""
+        try:
+            v = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"action of {agent} must be two numbers (forward, turn), got {action!r}") from None
+        if v.shape != (2,):
+            raise ValueError(f"action of {agent} must have shape (2,), got {v.shape}")
+        if not np.all(np.isfinite(v)):
+            raise ValueError(f"action of {agent} is not finite: {v.tolist()}")
+        return np.clip(v, -1.0, 1.0)
 
     # ------------------------------------------------------------------ sensing and geometry
     def _sense(self, full: bool = False) -> None:
@@ -604,10 +631,11 @@ class CoverageParallelEnv(ParallelEnv):
 
     def _render_human(self):
         if self._viewer is None:
-            if os.name == "posix" and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            reason = _display_problem()
+            if reason is not None:
                 if not self._warned_display:
-                    warnings.warn("render_mode='human' needs a display (DISPLAY is not set); rendering "
-                                  "nothing. Use render_mode='rgb_array' headless.", stacklevel=3)
+                    warnings.warn(f"render_mode='human' needs a display ({reason}); rendering nothing. "
+                                  "Use render_mode='rgb_array' headless.", stacklevel=3)
                     self._warned_display = True
                 return None
             import mujoco.viewer
@@ -631,6 +659,16 @@ class CoverageParallelEnv(ParallelEnv):
     def __getstate__(self) -> dict:
         return {"init": self._init_args}
 
+    def __deepcopy__(self, memo):
+        """A copy of an env between episodes is a fresh env of the same scenario; mid-episode
+        it is an error (the MuJoCo state, the belief and the policy's view would not follow)."""
+        if self.agents:
+            raise TypeError("a CoverageParallelEnv cannot be deep-copied mid-episode (its MuJoCo state and "
+                            "belief are not copied); make a new env of the same scenario and reset it "
+                            "with the same seed to replay the episode")
+        scenario, render_mode, overrides = self._init_args
+        return type(self)(scenario, render_mode, **overrides)
+
     def __setstate__(self, state: dict) -> None:
         scenario, render_mode, overrides = state["init"]
         self.__init__(scenario, render_mode, **overrides)
@@ -638,3 +676,24 @@ class CoverageParallelEnv(ParallelEnv):
     def __repr__(self) -> str:
         return f"CoverageParallelEnv({self.spec_.id}, n_robots={self.n}, grid={self.grid.shape})"
 
+
+_DISPLAY_OK: dict = {}
+
+
+def _display_problem() -> str | None:
+    """Why MuJoCo's viewer could not open a window here, or ``None`` when it can.  A display
+    that is set but cannot be reached makes GLFW exit the process from C (nothing to catch),
+    so it is probed once, in a child process, before the viewer is started."""
+    if os.name != "posix" or sys.platform == "darwin":
+        return None
+    display = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    if not display:
+        return "DISPLAY is not set"
+    if display not in _DISPLAY_OK:
+        probe = "import glfw, sys; sys.exit(0 if glfw.init() else 3)"
+        try:
+            r = subprocess.run([sys.executable, "-c", probe], capture_output=True, timeout=30)
+            _DISPLAY_OK[display] = r.returncode == 0
+        except (OSError, subprocess.TimeoutExpired):
+            _DISPLAY_OK[display] = False
+    return None if _DISPLAY_OK[display] else f"GLFW cannot open the display {display!r}"

@@ -30,6 +30,7 @@ Example
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
@@ -54,6 +55,7 @@ GROUP_FLOOR = 3   #: the plain collision floor: drawn in top-down views only
 GROUP_MARKER = 4  #: top-down robot markers: visual only, hidden in chase views
 GROUP_FLOOR_GRID = 5  #: visual-only checker floor: drawn in chase views only
 
+MAX_FOVY = 179.0  #: the widest top-down view (m): MuJoCo's limit on fovy, an orthographic camera's height
 BASE_Z = 0.0005   # spawn height of the robot's body origin (wheels 0.5 mm above the floor)
 
 
@@ -346,6 +348,10 @@ def build_scene(occ: OccupancyMap, poses: Sequence[Sequence[float]],
     hi_m = np.minimum(hi_c * res + margin, [w_m, h_m])
     tx, ty = occ.local_to_world(0.5 * (lo_m + hi_m))
     span = 1.04 * float(max(hi_m - lo_m))
+    if span >= MAX_FOVY:  # MuJoCo refuses fovy >= 180 even for an orthographic camera
+        warnings.warn(f"the map's floor spans {span:.0f} m: the top-down camera shows its middle "
+                      f"{MAX_FOVY:.0f} m", stacklevel=3)
+        span = MAX_FOVY
     wb.add_camera(name="topdown", pos=[float(tx), float(ty), H + 20.0],
                   quat=list(yaw_quat(yaw0)), proj=mujoco.mjtProjection.mjPROJ_ORTHOGRAPHIC,
                   fovy=float(span))

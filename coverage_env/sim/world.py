@@ -241,7 +241,8 @@ class MultiRobotSim:
         Raises
         ------
         ValueError
-            A pose off the reachable floor (``self.map``), or two robots overlapping.
+            A pose off the reachable floor (``self.map``), a body overlapping a wall, or two
+            robots overlapping.
         """
         if poses is None:
             poses = self._initial_poses
@@ -269,6 +270,12 @@ class MultiRobotSim:
             k = int(np.flatnonzero(~free)[0])
             raise ValueError(f"robot {k} pose {tuple(poses[k])} is not on the map's reachable floor")
         r = self.scene.body_radius
+        for k, (x, y, _) in enumerate(poses):
+            gap = self._wall_gap(x, y, r)
+            if gap < r - 1e-9:
+                raise ValueError(f"robot {k} pose {tuple(float(v) for v in poses[k])} is on the floor but its "
+                                 f"body (radius {r:.3f} m) overlaps a wall: the nearest obstacle is "
+                                 f"{gap:.3f} m from its centre")
         if len(poses) > 1:
             d = np.hypot(*(poses[:, None, :2] - poses[None, :, :2]).transpose(2, 0, 1))
             d[np.diag_indices(len(poses))] = np.inf
@@ -276,6 +283,25 @@ class MultiRobotSim:
                 i, j = np.unravel_index(int(np.argmin(d)), d.shape)
                 raise ValueError(f"robots {i} and {j} overlap ({d[i, j]:.3f} m apart, "
                                  f"bodies need {2 * r:.2f} m)")
+
+    def _wall_gap(self, x: float, y: float, reach: float) -> float:
+        """Distance (m) from the world point to the nearest obstacle cell's square (cells
+        outside the map count as obstacles), searched within ``reach`` plus a cell; beyond
+        that, ``inf``."""
+        m = self.map
+        h = m.resolution
+        lx, ly = m.world_to_local([x, y])
+        n = int(np.ceil(reach / h)) + 1
+        ci, cj = int(np.floor(lx / h)), int(np.floor(ly / h))
+        ii, jj = np.meshgrid(np.arange(ci - n, ci + n + 1), np.arange(cj - n, cj + n + 1), indexing="ij")
+        inside = (ii >= 0) & (jj >= 0) & (ii < m.shape[0]) & (jj < m.shape[1])
+        blocked = ~inside
+        blocked[inside] = ~m.free[ii[inside], jj[inside]]
+        if not blocked.any():
+            return float("inf")
+        dx = np.maximum(np.maximum(ii * h - lx, lx - (ii + 1) * h), 0.0)
+        dy = np.maximum(np.maximum(jj * h - ly, ly - (jj + 1) * h), 0.0)
+        return float(np.hypot(dx, dy)[blocked].min())
 
     def poses(self) -> np.ndarray:
         """World poses ``(x, y, yaw)`` of all robots, shape (n_robots, 3)."""

@@ -74,17 +74,72 @@ Examples
 >>> get_scenario("office_exploration", n_robot=2)
 Traceback (most recent call last):
 ...
-ValueError: unknown scenario option 'n_robot'; valid options: cell_size, collision_penalty, eps_phi, eps_zeta, exclude_border, explore_done, external, free_thresh, lidar_rays, map, max_cycles, n_robots, obs_layout, occupied_threshold, p_hit, p_miss, render_size, rest_steps, rest_tol, rest_wall, sensor_radius, tau, tau_prime, window
+ValueError: unknown scenario option 'n_robot'; valid options: cell_size, collision_penalty, eps_phi, eps_zeta, exclude_border, explore_done, external, free_thresh, lidar_rays, map, map_params, map_seed, map_split, max_cycles, n_robots, obs_layout, occupied_threshold, p_hit, p_miss, render_size, rest_steps, rest_tol, rest_wall, sensor_radius, tau, tau_prime, window
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
+import os
 from dataclasses import dataclass, field
 
-__all__ = ["Scenario", "SCENARIOS", "get_scenario", "scenario_names", "procedural_kind"]
+import numpy as np
+
+__all__ = ["Scenario", "SCENARIOS", "get_scenario", "scenario_names", "procedural_kind", "check_number",
+           "MAX_SENSOR_RADIUS"]
 
 _TASKS = ("coverage", "exploration")
+#: the longest sensor range (m) a scenario may ask for: stencils grow with (range / cell)^2
+MAX_SENSOR_RADIUS = 30.0
+#: numeric fields: (integer, low, high, low excluded, high excluded)
+_NUMBERS = {
+    "n_robots": (True, 1, 64, False, False),
+    "max_cycles": (True, 1, 10 ** 8, False, False),
+    "window": (True, 8, 1024, False, False),
+    "lidar_rays": (True, 4, 4096, False, False),
+    "rest_steps": (True, 1, 10 ** 6, False, False),
+    "render_size": (True, 64, 4096, False, False),
+    "tau": (False, 0.0, math.log(2.0), True, True),
+    "tau_prime": (False, 0.0, math.log(2.0), True, True),
+    "eps_phi": (False, 0.0, 1.0, True, False),
+    "eps_zeta": (False, 0.0, 1.0, True, False),
+    "p_hit": (False, 0.0, 1.0, True, True),
+    "p_miss": (False, 0.0, 1.0, True, True),
+    "occupied_threshold": (False, 0.0, 1.0, True, True),
+    "collision_penalty": (False, 0.0, 1e6, False, False),
+    "rest_tol": (False, 0.0, 1e6, True, False),
+    "rest_wall": (False, 0.0, 1e3, False, False),
+    "explore_done": (False, 0.0, 1.0, True, False),
+}
+
+
+def check_number(name: str, value, *, integer: bool = False, lo=None, hi=None, lo_open: bool = False,
+                 hi_open: bool = False):
+    """``value`` as a finite number (an ``int`` with ``integer``) in ``[lo, hi]`` (ends
+    excluded where ``lo_open`` / ``hi_open``); a ``ValueError`` naming ``name`` otherwise.
+    Booleans and strings are not numbers here (``n_robots=True``, ``cell_size="0.1"``).
+
+    >>> check_number("n_robots", 3, integer=True, lo=1)
+    3
+    >>> check_number("cell_size", "0.1", lo=0.0)
+    Traceback (most recent call last):
+    ...
+    ValueError: cell_size must be a number, got '0.1' (str)
+    """
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} must be {'an integer' if integer else 'a number'}, got {value!r} "
+                         f"({type(value).__name__})")
+    if not math.isfinite(float(value)):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    if integer and float(value) != int(value):
+        raise ValueError(f"{name} must be an integer, got {value!r}")
+    v = int(value) if integer else float(value)
+    if lo is not None and (v < lo or (lo_open and v == lo)):
+        raise ValueError(f"{name} must be {'>' if lo_open else '>='} {lo}, got {value!r}")
+    if hi is not None and (v > hi or (hi_open and v == hi)):
+        raise ValueError(f"{name} must be {'<' if hi_open else '<='} {hi}, got {value!r}")
+    return v
 _SPLITS = ("train", "test")
 _PROCEDURAL = ("office", "obstacles")
 
@@ -206,42 +261,51 @@ class Scenario:
     _fixed: tuple = field(default=("name", "version", "description", "task"), repr=False, compare=False)
 
     def __post_init__(self) -> None:
+        """The one validation layer of scenario options: every field's type and range, so
+        a bad override is an error naming the field, never a failure deep inside."""
         if self.task not in _TASKS:
             raise ValueError(f"task must be one of {_TASKS}, got {self.task!r}")
-        if int(self.n_robots) != self.n_robots or self.n_robots < 1:
-            raise ValueError(f"n_robots must be a positive integer, got {self.n_robots!r}")
-        if int(self.max_cycles) != self.max_cycles or self.max_cycles < 1:
-            raise ValueError(f"max_cycles must be a positive integer, got {self.max_cycles!r}")
-        r = self.radii()
-        if len(r) != self.n_robots:
-            raise ValueError(f"sensor_radius has {len(r)} values for {self.n_robots} robots")
-        if any(not (x > 0) for x in r):
-            raise ValueError(f"sensor_radius must be positive, got {r}")
-        if self.cell_size is not None and not (self.cell_size > 0):
-            raise ValueError(f"cell_size must be positive, got {self.cell_size!r}")
-        if any(not (0 <= k < self.n_robots) for k in self.external):
-            raise ValueError(f"external robots {self.external} outside 0..{self.n_robots - 1}")
+        for name, (integer, lo, hi, lo_open, hi_open) in _NUMBERS.items():
+            check_number(name, getattr(self, name), integer=integer, lo=lo, hi=hi, lo_open=lo_open,
+                         hi_open=hi_open)
+        if self.cell_size is not None:
+            check_number("cell_size", self.cell_size, lo=0.0, hi=5.0, lo_open=True)
+        if self.free_thresh is not None:
+            check_number("free_thresh", self.free_thresh, lo=0.0, hi=1.0, lo_open=True, hi_open=True)
+        if not isinstance(self.map, (str, os.PathLike)) or not str(self.map):
+            raise ValueError(f"map must be a map name, a path to a map YAML or 'procedural:<kind>', "
+                             f"got {self.map!r}")
+        if not isinstance(self.exclude_border, (bool, np.bool_)):
+            raise ValueError(f"exclude_border must be True or False, got {self.exclude_border!r}")
+        r = self.sensor_radius
+        single = isinstance(r, (int, float, np.number)) and not isinstance(r, bool)
+        if single:
+            radii = (r,)
+        elif isinstance(r, tuple):
+            radii = r
+        else:
+            raise ValueError(f"sensor_radius must be a number or a tuple of one per robot, got {r!r}")
+        for x in radii:
+            check_number("sensor_radius", x, lo=0.0, hi=MAX_SENSOR_RADIUS, lo_open=True)
+        if not single and len(radii) != self.n_robots:
+            raise ValueError(f"sensor_radius has {len(radii)} values for {self.n_robots} robots")
+        for k in self.external:
+            check_number("external", k, integer=True, lo=0, hi=self.n_robots - 1)
         if self.obs_layout not in _LAYOUTS:
             raise ValueError(f"obs_layout must be one of {_LAYOUTS}, got {self.obs_layout!r}")
         if not (0 < self.tau_prime < self.tau < 0.6931):
             raise ValueError(f"need 0 < tau_prime < tau < ln 2, got tau={self.tau}, tau_prime={self.tau_prime}")
-        if not (self.eps_phi > 0 and self.eps_zeta > 0):
-            raise ValueError("eps_phi and eps_zeta must be positive")
-        if not (0 < self.explore_done <= 1):
-            raise ValueError(f"explore_done must be in (0, 1], got {self.explore_done!r}")
-        if not (self.rest_tol > 0 and self.rest_wall >= 0):
-            raise ValueError(f"need rest_tol > 0 and rest_wall >= 0, got {self.rest_tol!r}, {self.rest_wall!r}")
+        if not self.p_miss < 0.5 < self.p_hit:
+            raise ValueError(f"need p_miss < 0.5 < p_hit (a miss lowers, a hit raises the occupancy), "
+                             f"got p_hit={self.p_hit}, p_miss={self.p_miss}")
         kind = procedural_kind(self.map)
         if self.map_split not in _SPLITS:
             raise ValueError(f"map_split must be one of {_SPLITS}, got {self.map_split!r}")
         if kind is None and (self.map_seed is not None or self.map_params):
             raise ValueError("map_seed and map_params apply to procedural maps only "
                              f"(map='procedural:office' or 'procedural:obstacles'), not map={self.map!r}")
-        if self.map_seed is not None and (isinstance(self.map_seed, bool) or int(self.map_seed) != self.map_seed
-                                          or self.map_seed < 0):
-            raise ValueError(f"map_seed must be a non-negative integer, got {self.map_seed!r}")
-        if self.window < 8 or self.lidar_rays < 4 or self.rest_steps < 1 or self.render_size < 64:
-            raise ValueError("window >= 8, lidar_rays >= 4, rest_steps >= 1, render_size >= 64")
+        if self.map_seed is not None:
+            check_number("map_seed", self.map_seed, integer=True, lo=0, hi=2 ** 31 - 1)
 
     @property
     def id(self) -> str:
@@ -267,10 +331,13 @@ class Scenario:
             if k not in valid:
                 raise ValueError(f"unknown scenario option {k!r}; valid options: {', '.join(valid)}")
         o = dict(overrides)
-        if "sensor_radius" in o and not isinstance(o["sensor_radius"], (int, float)):
-            o["sensor_radius"] = tuple(float(x) for x in o["sensor_radius"])
-        if "external" in o:
-            o["external"] = tuple(int(x) for x in o["external"])
+        # sequences become tuples (the dataclass is frozen and hashable); types are checked
+        # by the validation layer (__post_init__), so nothing is converted silently here
+        r = o.get("sensor_radius")
+        if r is not None and not isinstance(r, (int, float, str, bytes, np.number)) and hasattr(r, "__iter__"):
+            o["sensor_radius"] = tuple(r)
+        if "external" in o and hasattr(o["external"], "__iter__") and not isinstance(o["external"], str):
+            o["external"] = tuple(o["external"])
         if isinstance(o.get("map_params"), dict):
             o["map_params"] = tuple(sorted(o["map_params"].items()))
         # a per-robot radius tuple follows a change of team size when it was uniform
