@@ -34,6 +34,9 @@ What it sees
     entropy and occupancy belief on exploration tasks), plus the scenario's eq. 10
     parameters and, on coverage tasks, the known map the env describes (``env.grid.free``,
     as the reference policy).
+    In the ``egocentric`` and ``flat`` layouts, whose observations lack the whole-grid
+    maps, the same values come from ``env.state()`` (:class:`coverage_env.policies.TeamPolicy`:
+    a centralised, privileged read; the same actions as in the ``global`` layout).
 """
 
 from __future__ import annotations
@@ -156,7 +159,7 @@ class DiscreteSearchPolicy(TeamPolicy):
 
     # ------------------------------------------------------------------ the step
     def act(self, observations, ent, occ, chart) -> dict:
-        positions = np.asarray(next(iter(observations.values()))["positions"])
+        positions = self.poses[:, :2]
         if self.exploration:
             geo = self.planner(positions, ent, occ)
             zeta = geo.space.zeta                  # eq. 10's weight, as the view holds it
@@ -173,7 +176,7 @@ class DiscreteSearchPolicy(TeamPolicy):
             if self.field[a] is not None:
                 if np.linalg.norm(self.target[a] - p) > 0.5 * self.h:
                     v = self.carrot(self.field[a], p, k, self.target[a])
-            out[a] = self.drive(k, v, p, observations[a]["pose"], occ, chart)
+            out[a] = self.drive(k, v, p, self.poses[k], occ, chart)
         if search:
             self.searches += 1
         return out

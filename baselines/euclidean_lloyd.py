@@ -12,6 +12,9 @@ What it sees
     exploration tasks the entropy, which gives the density of the paper's eq. 10 (``phi =
     e``, ``eps_phi`` where explored; cells believed occupied carry no mass).  It uses no
     geodesic distance and no path planning: walls only enter through the density's support.
+    In the ``egocentric`` and ``flat`` layouts, whose observations lack the whole-grid
+    maps, the same values come from ``env.state()`` (:class:`coverage_env.policies.TeamPolicy`:
+    a centralised, privileged read; the same actions as in the ``global`` layout).
 
 Around walls: honestly stuck
     It does **not** drive round walls.  The centroid of a straight-line cell in a
@@ -73,5 +76,5 @@ class EuclideanLloydPolicy(TeamPolicy):
             speed = float(np.linalg.norm(v))
             if speed > self.max_linear[k]:
                 v *= self.max_linear[k] / speed
-            out[a] = self.drive(k, v, p, observations[a]["pose"], occ, chart)
+            out[a] = self.drive(k, v, p, self.poses[k], occ, chart)
         return out

@@ -17,6 +17,9 @@ What it is
 
 What it sees
     The observations only: ``positions`` and ``maps`` (entropy and occupancy belief).
+    In the ``egocentric`` and ``flat`` layouts, whose observations lack the whole-grid
+    maps, the same values come from ``env.state()`` (:class:`coverage_env.policies.TeamPolicy`:
+    a centralised, privileged read; the same actions as in the ``global`` layout).
 
 Coverage tasks
     A known map has no frontier (entropy 0 everywhere): the robots hold still.  It is an
@@ -95,7 +98,7 @@ class FrontierPolicy(TeamPolicy):
                 v = np.zeros(2)
             else:
                 v = self.carrot(self.field[a], p, k, self.target[a])
-            out[a] = self.drive(k, v, p, observations[a]["pose"], occ, chart)
+            out[a] = self.drive(k, v, p, self.poses[k], occ, chart)
         return out
 
     def _blacklist(self, xy) -> None:

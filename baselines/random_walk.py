@@ -11,6 +11,9 @@ What it is
 What it sees
     Its own ``pose`` and the occupancy channel of ``maps`` (known map on coverage tasks, the
     team's belief on exploration tasks); nothing else.
+    In the ``egocentric`` and ``flat`` layouts, whose observations lack the whole-grid
+    maps, the same values come from ``env.state()`` (:class:`coverage_env.policies.TeamPolicy`:
+    a centralised, privileged read; the same actions as in the ``global`` layout).
 
 Determinism
     All randomness comes from one ``numpy.random.Generator`` made in :meth:`reset` from
@@ -103,5 +106,5 @@ class RandomWalkPolicy(TeamPolicy):
                 self._new_heading(a, occ, p)
                 th = self.heading[a]
                 v = self.speed * self.max_linear[k] * np.array([math.cos(th), math.sin(th)])
-            out[a] = self.drive(k, v, p, observations[a]["pose"], occ, chart)
+            out[a] = self.drive(k, v, p, self.poses[k], occ, chart)
         return out

@@ -59,8 +59,9 @@ def _static_view(env):
 
 
 def test_registry():
-    assert baselines.policy_names() == ["geodesic_lloyd", "euclidean_lloyd", "discrete_search",
-                                        "frontier", "random"]
+    # the reference first, then the classical baselines (learned ones may follow)
+    assert baselines.policy_names()[:5] == ["geodesic_lloyd", "euclidean_lloyd", "discrete_search",
+                                            "frontier", "random"]
     with pytest.raises(ValueError, match="unknown policy 'nope'.*geodesic_lloyd"):
         baselines.make_policy("nope", None)
 
@@ -224,3 +225,24 @@ def test_docstring_examples():
     for mod in (baselines, baselines.evaluate):
         res = doctest.testmod(mod, optionflags=doctest.ELLIPSIS)
         assert res.failed == 0 and res.attempted > 0, mod.__name__
+
+
+@pytest.mark.parametrize("name", BASELINES)
+def test_baselines_give_the_same_actions_in_every_layout(name):
+    """The team base (:class:`coverage_env.policies.TeamPolicy`) reads the whole-grid maps and
+    the poses from ``env.state()`` where the observation lacks them: every baseline acts in
+    the ``egocentric`` and ``flat`` layouts as in the ``global`` one (a centralised,
+    privileged read, as the reference policy's).  ``baselines._common.TeamPolicy`` is the
+    same class."""
+    from baselines._common import TeamPolicy
+
+    from coverage_env.policies import TeamPolicy as Base
+
+    assert TeamPolicy is Base and issubclass(baselines.POLICIES[name], Base)
+    runs = {}
+    for layout in ("global", "egocentric", "flat"):
+        env = coverage_env.parallel_env("l_shape_coverage", obs_layout=layout, max_cycles=12)
+        acts, _ = _rollout(env, baselines.make_policy(name, env), 12, seed=1)
+        runs[layout] = np.stack([np.stack([a[k] for k in sorted(a)]) for a in acts])
+    np.testing.assert_array_equal(runs["global"], runs["egocentric"])
+    np.testing.assert_array_equal(runs["global"], runs["flat"])

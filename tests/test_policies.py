@@ -109,6 +109,63 @@ def test_policy_needs_no_simulator_and_shares_the_envs_tessellation():
     assert alone.last_geometry.H == env.geometry.H
 
 
+def test_config_fields_and_keyword_overrides():
+    """``GeodesicLloydPolicy(env, config=LloydConfig(...))``; keyword overrides replace
+    fields of it (``make_policy(name, env, gain=0.5)``); an unknown key, one of the removed
+    options included, is a TypeError that says so; the history window is ``stuck_steps``."""
+    import dataclasses
+
+    from coverage_env.policies import LloydConfig
+
+    env = coverage_env.parallel_env("office_exploration", max_cycles=3)
+    base = LloydConfig(view_reach=2.0, stuck_steps=7)
+    pol = GeodesicLloydPolicy(env, config=base, gain=0.5)
+    assert pol.config == dataclasses.replace(base, gain=0.5) and base.gain == 1.0
+    assert all(r.history.maxlen == 7 for r in pol._robots.values())
+    assert GeodesicLloydPolicy(env).config == LloydConfig()
+    assert LloydConfig().stuck_steps == 40 and isinstance(LloydConfig(gain=1).gain, float)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        base.gain = 2.0
+    with pytest.raises(TypeError, match="unknown LloydConfig field.*'gian'.*known: gain"):
+        GeodesicLloydPolicy(env, gian=0.5)
+    with pytest.raises(TypeError, match="view_always: removed"):
+        GeodesicLloydPolicy(env, view_always=False)
+    with pytest.raises(ValueError, match="stuck_steps must be at least 1"):
+        LloydConfig(stuck_steps=0)
+    with pytest.raises(TypeError, match="must be an integer"):
+        LloydConfig(commit_steps=1.5)
+    with pytest.raises(TypeError, match="config must be a LloydConfig"):
+        GeodesicLloydPolicy(env, config={"gain": 0.5})
+
+
+def test_modes_say_what_drives_each_robot():
+    """``policy.modes``: one entry per team robot present, updated every call, from
+    ``MODES``; the law drives at the start; on the office robots fall back (a ``goto:``
+    mode) within the first 120 steps (seed 0); an external robot never appears."""
+    from coverage_env.policies.lloyd import MODES
+
+    env = coverage_env.parallel_env("office_exploration", max_cycles=120)
+    policy = GeodesicLloydPolicy(env)
+    obs, _ = env.reset(seed=0)
+    policy.reset()
+    assert policy.modes == {}
+    seen = []
+    while env.agents:
+        act = policy(obs)
+        assert set(policy.modes) == set(act) == set(env.agents)
+        seen.append(dict(policy.modes))
+        obs, *_ = env.step(act)
+    assert set(seen[0].values()) == {"law"}
+    assert {m for step in seen for m in step.values()} <= set(MODES)
+    assert any(m.startswith("goto:") for step in seen for m in step.values())
+    het = coverage_env.parallel_env("office_exploration_heterogeneous", max_cycles=3)
+    hp = GeodesicLloydPolicy(het)
+    obs, _ = het.reset(seed=0)
+    hp.reset()
+    hp(obs)
+    assert set(hp.modes) == {"robot_1", "robot_2", "robot_3"}
+
+
 def test_external_robot_gets_no_action_and_the_room_keeper_stays_in_its_room():
     env = coverage_env.parallel_env("office_exploration_heterogeneous", max_cycles=250)
     policy = GeodesicLloydPolicy(env)
@@ -308,12 +365,12 @@ def test_commitment_covers_the_drive_and_unseen_targets_are_left_for_a_while():
     rob.to_target = np.full(pol.cspace.base.n_vertices, np.inf)
     rob.to_target[pol._near(p)] = 2.0                     # 2 m to go
     assert pol._travel_steps(rob, p, 0) == int(np.ceil(1.5 * 2.0 / (0.5 * 0.1))) + 30 == 90
-    pol._t = 100
+    pol.t = 100
     rob.watch = pol.cspace.vertex([2.0, 1.0])
-    pol._blacklist(rob, None, pol.retry_steps)
+    pol._blacklist(rob, None, pol.config.retry_steps)
     c = pol.cspace.base.coords
-    near = np.linalg.norm(c - c[rob.watch], axis=1) < pol.blacklist_radius
-    assert np.all(rob.blacklist[near] == 100 + pol.retry_steps) and np.all(rob.blacklist[~near] == 0)
+    near = np.linalg.norm(c - c[rob.watch], axis=1) < pol.config.blacklist_radius
+    assert np.all(rob.blacklist[near] == 100 + pol.config.retry_steps) and np.all(rob.blacklist[~near] == 0)
     rob.watch = pol.cspace.vertex([0.5, 0.5])
     pol._blacklist(rob, None)                             # stuck: for good
     assert rob.blacklist[rob.watch] == np.iinfo(np.int64).max
@@ -343,7 +400,7 @@ def test_view_points_see_a_frontier_slot_narrower_than_the_robot():
         assert stands is not None and len(stands) > 0
         assert not nav.blocked[stands].any() and nav.blocked[watched].all()
         assert np.all(pol._frontier().ravel()[watched])
-        assert np.all(np.linalg.norm(c[stands] - c[watched], axis=1) <= pol.view_reach + 1e-9)
+        assert np.all(np.linalg.norm(c[stands] - c[watched], axis=1) <= pol.config.view_reach + 1e-9)
         for s, w in zip(stands, watched):                 # line of sight over believed free cells
             for t in np.linspace(0.0, 1.0, 40)[1:-1]:
                 i, j = np.rint(np.array(divmod(s, ny)) * (1 - t) + np.array(divmod(w, ny)) * t).astype(int)
@@ -374,12 +431,12 @@ def test_view_points_see_a_frontier_slot_narrower_than_the_robot():
     assert pol._frontier()[58, 19:23].all()
     assert pol._view_points(nav, occ, allowed, robot) == (None, None)
     far = _small_policy()
-    assert far.view_reach == 3.0
+    assert far.config.view_reach == 3.0
     nav_far = far.cspace.space(occ, robot, far.scenario.occupied_threshold, key=1)
     far._maps, far._frontier_cache, far._views = (ent, occ), None, None
     stands, watched = far._view_points(nav_far, occ, allowed, robot)
     assert stands is not None and set(watched // ny) == {58} and np.all(stands // ny < 30)
-    assert np.all(np.linalg.norm(c[stands] - c[watched], axis=1) <= far.view_reach + 1e-9)
+    assert np.all(np.linalg.norm(c[stands] - c[watched], axis=1) <= far.config.view_reach + 1e-9)
     pol._frontier_cache, pol._views = None, None
     pol._maps = (np.zeros_like(ent), occ)                # all seen: no frontier, no view point
     assert pol._view_points(nav, occ, allowed, robot) == (None, None)
@@ -414,7 +471,7 @@ def _walled_off_candidate(**kwargs):
     tess = types.SimpleNamespace(owner=np.zeros(nx * ny, np.int64),
                                  distance=np.linalg.norm(c - [1.6, 1.0], axis=1))
     geo = types.SimpleNamespace(tess=tess, positions=positions, entropy=ent.ravel())
-    pol._t = 1
+    pol.t = 1
     pol._maps, pol._frontier_cache, pol._views = (ent, occ), None, None
     rob = pol._robots["robot_0"]
     ok = pol._retarget("robot_0", 0, rob, geo, positions[0], occ)
@@ -425,25 +482,22 @@ def test_own_cell_candidate_the_configuration_space_walls_off_is_passed_over():
     """The robot's own-cell frontier candidates are ranked by the tessellation's distance,
     which runs through space the configuration space closes; the nearest such candidate,
     behind a gap the body does not fit, is passed over (with every candidate of its part)
-    for the reachable one, and nothing is banned.  Before (``own_checked=False``) the
-    retarget took it, the robot found its way closed at once and banned it for good, one
-    candidate a step (Willow seed 0, steps 5,236-5,240: five in a row)."""
+    for the reachable one, and nothing is banned (taking it unchecked, the robot found its
+    way closed at once and banned it for good, one candidate a step: Willow seed 0, steps
+    5,236-5,240, five in a row)."""
     pol, rob, ok, geo, behind, ours = _walled_off_candidate()
-    assert ok and ours[rob.watch] and rob.target == rob.watch
+    assert ok and ours[rob.watch] and rob.target == rob.watch and not behind[rob.watch]
+    assert rob.kind == "own"
     assert pol._reachable(rob, geo.positions[0], pol._maps[1], geo)
     assert rob.blacklist is None
-    pol, rob, ok, geo, behind, ours = _walled_off_candidate(own_checked=False)
-    assert ok and behind[rob.watch]
-    assert not pol._reachable(rob, geo.positions[0], pol._maps[1], geo)
 
 
 def test_view_points_for_a_free_pocket_no_robot_stands_in():
     """A room behind a gap narrower than the body is free configuration space, but no
     robot's part of it: no path leads to its frontier, so it needs a view stand as much as
-    a slot does.  With ``view_pockets`` (the default) its frontier cells get stands on the
-    robots' side, looking through the gap; without, nothing (Willow at 20,000 steps: the
-    patches left were such pockets, 99.55 / 99.29 % on seeds 0 / 1, against 99.64 / 99.83
-    with stands for them)."""
+    a slot does: its frontier cells get stands on the robots' side, looking through the gap
+    (Willow at 20,000 steps: the patches left were such pockets, 99.55 / 99.29 % on seeds
+    0 / 1 without stands for them, against 99.64 / 99.83 with)."""
     def views(**kwargs):
         pol = _small_policy(**kwargs)
         nx, ny = pol.shape
@@ -461,20 +515,19 @@ def test_view_points_for_a_free_pocket_no_robot_stands_in():
     assert np.all((watched // ny >= 45) & (watched // ny < 50) & (watched % ny >= 18) & (watched % ny < 22))
     assert np.all(stands // ny < 30) and not nav.blocked[stands].any()
     c = pol.cspace.base.coords
-    assert np.all(np.linalg.norm(c[stands] - c[watched], axis=1) <= pol.view_reach + 1e-9)
-    assert views(view_pockets=False)[2] == (None, None)
+    assert np.all(np.linalg.norm(c[stands] - c[watched], axis=1) <= pol.config.view_reach + 1e-9)
 
 
 def test_view_lines_cross_only_cells_seen_free():
     """A view stand's line of sight may not cross a never-seen cell (occupancy 0.5): an
     unseen cell may be wall (Willow's fan tips), and a stand that sees through it sees
-    nothing.  ``view_strict=False`` kept the old rule (only cells more likely wall than
-    free block the line)."""
-    from coverage_env.policies.lloyd import _sees
+    nothing (``sight_limit`` 0.49; at 0.5, the rule before 2026-12-17, only cells more
+    likely wall than free block the line)."""
+    from coverage_env.policies.lloyd.sight import sees_line as _sees
 
     occ = np.zeros((10, 3), np.float32)
     s = np.linspace(0.0, 1.0, 22)[1:-1]
-    strict, loose = _small_policy()._sight_limit, _small_policy(view_strict=False)._sight_limit
+    strict, loose = _small_policy().config.sight_limit, _small_policy(sight_limit=0.5).config.sight_limit
     assert _sees(0, 1, 9, 1, occ, s, strict)
     occ[5, 1] = 0.5
     assert not _sees(0, 1, 9, 1, occ, s, strict) and _sees(0, 1, 9, 1, occ, s, loose)
@@ -502,7 +555,7 @@ def _behind_unseen_gap(**kwargs):
     c = pol.cspace.base.coords
     tess = types.SimpleNamespace(owner=np.zeros(nx * ny, np.int64), distance=np.linalg.norm(c - positions[0], axis=1))
     geo = types.SimpleNamespace(tess=tess, positions=positions, entropy=ent.ravel())
-    pol._t = 1
+    pol.t = 1
     pol._maps, pol._frontier_cache, pol._views = (ent, occ), None, None
     rob = pol._robots["robot_0"]
     rob.blacklist = np.zeros(nx * ny, np.int64)
@@ -520,13 +573,12 @@ def test_last_resort_stands_look_through_never_seen_cells():
     its part of the configuration space, within 0.9 of the sensor range, whose segment to
     a cell still unexplored behind the gap crosses no cell more likely wall than free
     (through the never-seen gap: nothing else is left).  The stands are made every
-    ``last_every`` steps, and cells explored in between are dropped.  With
-    ``view_last=False`` it has no target (Willow seed 0 at 20,000-30,000 steps: no robot
-    had one, 101 cells left)."""
+    ``last_every`` steps, and cells explored in between are dropped.  Without it there was no
+    target (Willow seed 0 at 20,000-30,000 steps: no robot had one, 101 cells left)."""
     from coverage_env.exploration.raycast import max_cells, walk_segment
 
     pol, rob, ok, behind = _behind_unseen_gap()
-    assert ok and behind[rob.watch] and rob.target != rob.watch
+    assert ok and behind[rob.watch] and rob.target != rob.watch and rob.kind == "last_resort"
     assert pol._reachable(rob, np.array([0.5, 1.0]), pol._maps[1], types.SimpleNamespace(positions=None))
     ny = pol.shape[1]
     (si, sj), (fi, fj) = divmod(rob.target, ny), divmod(rob.watch, ny)
@@ -539,18 +591,16 @@ def test_last_resort_stands_look_through_never_seen_cells():
     assert clear and any((occ.ravel()[line] == 0.5).any() for line in clear)   # through the gap
     # made for the team every ``last_every`` steps; in between, cells explored since are dropped
     made, stands, watched = pol._last
-    pol._t = made + pol.last_every - 1
+    pol.t = made + pol.config.last_every - 1
     ent = pol._maps[0]
     ent.ravel()[rob.watch] = 0.0                          # the watched cell is explored now
     nav = pol._nav_space(occ, types.SimpleNamespace(positions=np.array([[0.5, 1.0]])))
     kept_stands, kept = pol._last_views(nav, occ, np.array([[0.5, 1.0]]))
     assert pol._last[0] == made and rob.watch in watched and rob.watch not in kept
     assert set(kept) == set(watched) - {rob.watch} and len(kept_stands) == len(kept)
-    pol._t = made + pol.last_every                        # due: made again from this step's maps
+    pol.t = made + pol.config.last_every                        # due: made again from this step's maps
     pol._last_views(nav, occ, np.array([[0.5, 1.0]]))
-    assert pol._last[0] == made + pol.last_every and rob.watch not in pol._last[2]
-    pol, rob, ok, behind = _behind_unseen_gap(view_last=False)
-    assert not ok
+    assert pol._last[0] == made + pol.config.last_every and rob.watch not in pol._last[2]
 
 
 def test_planner_cache_key_compares_maps_as_array_equal_does():
