@@ -100,7 +100,7 @@ def rollout(scenario: str = "office_exploration", *, seed: int = 0, out: str | P
         from coverage_env.render import VideoWriter
 
         writer = VideoWriter(out_dir / f"{stem}.mp4", fps=env.metadata["render_fps"] / every)
-        writer.append(env.render())
+        writer.append(env.frame(note=_modes_note(policy)))
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -121,7 +121,7 @@ def rollout(scenario: str = "office_exploration", *, seed: int = 0, out: str | P
             H.append(last["H"])
             explored.append(last["explored_fraction"])
             if writer is not None and (steps % every == 0 or not env.agents):
-                writer.append(env.render())
+                writer.append(env.frame(note=_modes_note(policy)))
             if bar is not None:
                 bar.update(1)
                 bar.set_postfix(H=f"{last['H']:.4g}", explored=f"{100 * last['explored_fraction']:.1f}%")
@@ -150,15 +150,26 @@ def rollout(scenario: str = "office_exploration", *, seed: int = 0, out: str | P
     return summary
 
 
+def _modes_note(policy) -> str | None:
+    """What each robot of the reference policy is doing (``policy.modes``), for the caption."""
+    modes = getattr(policy, "modes", None)
+    if not modes:
+        return None
+    return "policy: " + "  ".join(f"{a.replace('robot_', 'r')} {m}" for a, m in modes.items())
+
+
 def _final_picture(env, path: Path, *, step: int, H: float) -> None:
-    """The final tessellation over the entropy map (the overlay alone; no GL needed)."""
+    """The final tessellation: each robot's cell tinted over the team's entropy map and its
+    believed walls (the overlay alone; no GL needed), under a caption bar."""
     import imageio.v2 as imageio
 
-    from coverage_env.render import caption, format_caption
+    from coverage_env.render import caption_bar, format_caption
 
     img = env.overlay(2 * env.scenario.render_size)
     explored = env.explored_fraction() if env.exploration else None
-    imageio.imwrite(path, caption(img, format_caption(step=step, H=H, explored=explored)))
+    what = ("the team's belief (amber: unexplored), each robot's cell tinted" if env.exploration
+            else "the known map, each robot's geodesic cell tinted")
+    imageio.imwrite(path, caption_bar(img, format_caption(step=step, H=H, explored=explored) + "\n" + what))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -64,8 +64,10 @@ def test_rgb_frame_shows_both_halves():
     frame = env.render("ignored positional argument")           # RLlib passes one
     assert frame.dtype == np.uint8 and frame.shape[2] == 3
     h = SMALL["render_size"]
-    assert frame.shape[0] == h and frame.shape[1] >= 2 * h
-    left, right = frame[:, :h], frame[:, -h:]
+    assert frame.shape[0] > h and frame.shape[1] >= 2 * h      # a caption bar above the halves
+    bar = frame.shape[0] - h
+    assert frame[:bar].std() > 5                                  # the caption has text
+    left, right = frame[bar:, :h], frame[bar:, -h:]
     assert left.std() > 5 and right.std() > 5                     # both halves drew something
     env.close()
     env.close()                                                   # harmless twice

@@ -20,7 +20,7 @@ import pytest
 
 from coverage_env.maps import OccupancyMap, load_map
 from coverage_env.render import (OverlayRenderer, RenderBackendError, SceneRenderer, VideoWriter,
-                                 caption, colormap, format_caption, gl_available, hstack,
+                                 caption, caption_bar, colormap, format_caption, gl_available, hstack,
                                  make_renderer, robot_color, write_video)
 from coverage_env.sim import MultiRobotSim
 from coverage_env.sim.robot import PALETTE
@@ -389,3 +389,44 @@ def test_demo_without_mujoco_only_when_asked(tmp_path: Path, monkeypatch) -> Non
     with pytest.raises(RenderBackendError, match="simulated"):
         demo.record("lshape", n_robots=2, steps=2, size=64, out=tmp_path / "x.gif")
     assert not (tmp_path / "x.gif").exists() and not (tmp_path / "x.mp4").exists()
+
+
+def test_overlay_tints_each_cell_and_draws_contrasting_boundaries():
+    """Over a field, each robot's cell takes its colour (so whose is whose reads at a glance);
+    boundaries are black over light pixels and white over dark ones."""
+    m = load_map("lshape")
+    g = m.resample(0.1)
+    ov = OverlayRenderer(m, 200, grid=g)
+    left = (np.arange(g.shape[0]) < g.shape[0] // 2)[:, None] * np.ones(g.shape, bool)
+    owner = np.where(g.free, np.where(left, 0, 1), -1)
+    for value, want in ((0.0, 0), (1.0, 255)):      # explored (light) and unexplored (dark)
+        field = np.full(g.shape, value)
+        plain = ov.draw(field=field, field_range=(0, 1), cmap="entropy")
+        tinted = ov.draw(field=field, field_range=(0, 1), cmap="entropy", owner=owner)
+        changed = np.any(plain != tinted, axis=2)
+        assert changed.mean() > 0.3                  # the cells are tinted
+        a, b = tinted[15, 30].astype(int), tinted[15, 170].astype(int)
+        assert np.abs(a - b).sum() > 60              # two robots, two colours
+        col = tinted[15, 90:111]                     # the boundary crosses this row
+        assert (col == want).all(axis=1).any()
+
+
+def test_exploration_overlay_draws_the_belief_not_the_true_walls():
+    import coverage_env
+
+    env = coverage_env.parallel_env("office_exploration", render_size=160)
+    env.reset(seed=0)
+    img = env.overlay()
+    dark = (img == np.array([58, 60, 68], np.uint8)).all(axis=2)
+    believed = env._occ32 > env.scenario.occupied_threshold   # the first scan's wall hits
+    truth = (env._overlay.draw() == np.array([58, 60, 68], np.uint8)).all(axis=2)
+    assert 0 < believed.sum() < 100
+    assert 0 < dark.sum() < truth.sum() / 20        # the few walls seen, not the building
+
+
+def test_caption_bar_covers_nothing_of_the_picture():
+    img = np.random.default_rng(0).integers(0, 255, (120, 400, 3), dtype=np.uint8)
+    out = caption_bar(img, "step 3  H 1.5\nsecond line")
+    bar = out.shape[0] - img.shape[0]
+    assert bar >= 2 * 14 and np.array_equal(out[bar:], img)
+    assert (out[:bar] > 200).any()                  # white text on the bar

@@ -91,9 +91,10 @@ Episode end
     carry the episode's metrics.
 
 Rendering
-    ``"rgb_array"``: the top-down MuJoCo frame (off-screen, EGL) beside the coverage overlay
-    (entropy or the cells, boundaries, robots, tracks, sensor radii, a caption with step, H
-    and explored).  ``"human"``: MuJoCo's viewer, opened at the first ``render()``; without a
+    ``"rgb_array"``: the top-down MuJoCo frame (off-screen, EGL; the true map) beside the
+    coverage overlay (on exploration the team's belief: entropy and believed walls; each
+    robot's cell tinted in its colour, boundaries, robots, tracks, sensor radii), under a
+    caption bar with step, H, explored and what each half shows.  ``"human"``: MuJoCo's viewer, opened at the first ``render()``; without a
     display it warns once and renders nothing.  ``render()`` takes and ignores positional
     arguments (RLlib passes one); ``close()`` may be called twice.
 
@@ -602,20 +603,29 @@ class CoverageParallelEnv(ParallelEnv):
             return self._render_human()
         return self.frame()
 
-    def frame(self) -> np.ndarray:
-        """The ``rgb_array`` frame: MuJoCo's top-down view beside the coverage overlay."""
-        from ..render import SceneRenderer, caption, format_caption, hstack
+    def frame(self, note: str | None = None) -> np.ndarray:
+        """The ``rgb_array`` frame: MuJoCo's top-down view (the true map) beside the coverage
+        overlay, under a caption bar (step, H, explored, what each half shows, and ``note``,
+        e.g. the policy's modes) that covers neither."""
+        from ..render import SceneRenderer, caption_bar, format_caption, hstack
 
         size = self.spec_.render_size
         if self._renderer is None:
             self._renderer = SceneRenderer(self.sim.model, size, size)
         img = hstack([self._renderer.topdown(self.sim.data), self.overlay()])
         explored = self._explored() if self.exploration else None
-        return caption(img, format_caption(step=self._t, H=self._H, explored=explored))
+        right = ("the team's belief (amber: unexplored), each robot's cell tinted" if self.exploration
+                 else "the known map, each robot's geodesic cell tinted")
+        text = format_caption(step=self._t, H=self._H, explored=explored)
+        text += f"\nleft: MuJoCo (the true map) | right: {right}"
+        if note:
+            text += f"\n{note}"
+        return caption_bar(img, text, size=max(12, img.shape[1] // 60))
 
     def overlay(self, size: int | None = None) -> np.ndarray:
-        """The coverage overlay alone (no GL needed): the entropy map (exploration) or the
-        cells' tints (coverage), cell boundaries, robots, tracks and sensor radii."""
+        """The coverage overlay alone (no GL needed): on exploration tasks the team's entropy
+        and the walls it believes in (never the true map), on coverage tasks the known map;
+        each robot's cell tinted in its colour, boundaries, robots, tracks and sensor radii."""
         from ..render import OverlayRenderer
 
         size = int(size or self.spec_.render_size)
@@ -624,8 +634,10 @@ class CoverageParallelEnv(ParallelEnv):
         geo = self.geometry
         owner = self.planner.space.to_grid(geo.tess.owner, fill=-1).astype(np.int32)
         field = self._ent32.astype(np.float64) if self.exploration else None
+        walls = self._occ32 > self.spec_.occupied_threshold if self.exploration else None
         return self._overlay.draw(field=field, field_range=(0.0, 1.0) if field is not None else None,
-                                  owner=owner, poses=self.sim.poses(),
+                                  owner=owner, poses=self.sim.poses(), walls=walls,
+                                  cmap="entropy" if field is not None else "viridis",
                                   trajectories=[np.array(t) for t in self._tracks],
                                   radii=self.radii.tolist())
 

@@ -4,7 +4,7 @@
   map, orthographic, robot markers shown) and ``chase`` (behind one robot).
 * :class:`OverlayRenderer` -- numpy-drawn map + scalar field + tessellation boundaries +
   robots + trajectories, as uint8 images; about a millisecond per 480 x 480 frame.
-* :func:`caption`, :func:`format_caption` -- small text on frames (step, H, explored).
+* :func:`caption`, :func:`caption_bar`, :func:`format_caption` -- text on frames (step, H, explored): in a corner, or in a bar above the picture.
 * :class:`VideoWriter`, :func:`write_video` -- MP4 via imageio-ffmpeg, GIF fallback.
 * :func:`gl_available`, :func:`make_renderer`, :class:`RenderBackendError` -- GL backend
   handling: ``MUJOCO_GL=egl`` unless the user chose another, OSMesa as the fallback, a clear
@@ -35,7 +35,7 @@ import numpy as np
 from .backend import RenderBackendError, gl_available, gl_backend, make_renderer, probe_backends
 from .mujoco_view import SceneRenderer
 from .overlay import OverlayRenderer, colormap, robot_color
-from .text import caption, format_caption, put_text
+from .text import caption, caption_bar, format_caption, put_text
 from .video import VideoWriter, write_video
 
 
@@ -66,6 +66,6 @@ def hstack(frames, gap: int = 2, color=(255, 255, 255)) -> np.ndarray:
 
 __all__ = [
     "SceneRenderer", "OverlayRenderer", "colormap", "robot_color",
-    "caption", "format_caption", "put_text", "VideoWriter", "write_video", "hstack",
+    "caption", "caption_bar", "format_caption", "put_text", "VideoWriter", "write_video", "hstack",
     "RenderBackendError", "gl_available", "gl_backend", "make_renderer", "probe_backends",
 ]

@@ -13,9 +13,13 @@ Layers, bottom to top:
 1. the map: free floor light grey, obstacles dark;
 2. ``field``: a scalar per planning-grid cell (entropy, density, ...) in a viridis-like
    colour map on free cells (``NaN`` = not drawn);
-3. ``owner``: an integer per planning-grid cell (robot index, ``-1`` = none); regions are
-   tinted with the robot's colour when no field is drawn, and boundaries between different
-   owners are drawn in black;
+3. ``owner``: an integer per planning-grid cell (robot index, ``-1`` = none); each region is
+   tinted with its robot's colour (over the field, when one is drawn, so whose cell is whose
+   reads at a glance), and boundaries between different owners are drawn 2 px wide in black
+   over light pixels and in white over dark ones (a contrast with both explored and
+   unexplored cells);
+   ``walls``: with it, the cells drawn as obstacles are these (what the team believes, on
+   exploration tasks) instead of the map's truth, and the field covers everything else;
 4. ``trajectories``: one polyline per robot (world coordinates);
 5. sensor footprints (``radii``: circles around the robots) and the robots (discs with a
    heading tick) at ``poses``;
@@ -107,7 +111,12 @@ def colormap(values: np.ndarray, vmin: float | None = None, vmax: float | None =
 
 
 _LUT32 = _pack(_LUT)
-_EDGE32 = _pack(np.array([20, 20, 20], np.uint8))
+#: the entropy map's colours: explored (0) the light floor, unexplored (1) a dark amber, so a
+#: robot's tint reads on both and the belief's walls (dark grey) stand apart
+_ENTROPY = np.array([[236, 236, 230], [226, 196, 140], [196, 140, 60], [130, 84, 24]], np.float64)
+_LUT_ENTROPY = np.stack([np.interp(np.linspace(0, 3, 256), np.arange(4), _ENTROPY[:, c])
+                         for c in range(3)], axis=1).astype(np.uint8)
+_LUTS32 = {"viridis": _LUT32, "entropy": _pack(_LUT_ENTROPY)}
 
 
 def robot_color(i: int) -> np.ndarray:
@@ -199,7 +208,8 @@ class OverlayRenderer:
     def draw(self, *, field: np.ndarray | None = None, field_range: tuple[float, float] | None = None,
              owner: np.ndarray | None = None, poses: np.ndarray | Sequence | None = None,
              trajectories: Sequence[np.ndarray] | None = None, radii: Sequence[float] | None = None,
-             caption: str | None = None, colors: Sequence[Sequence[int]] | None = None) -> np.ndarray:
+             caption: str | None = None, colors: Sequence[Sequence[int]] | None = None,
+             walls: np.ndarray | None = None, tint: float = 0.35, cmap: str = "viridis") -> np.ndarray:
         """Compose one frame.
 
         Parameters
@@ -219,6 +229,14 @@ class OverlayRenderer:
         caption : str, optional
         colors : sequence of RGB, optional
             Per-robot colours (default: the robot palette).
+        walls : numpy.ndarray of bool, optional
+            Obstacle cells to draw, shape ``grid.shape``: the team's belief instead of the
+            map's truth (the field is then drawn on every other cell).
+        tint : float
+            Weight of a robot's colour in its cell over the field (0: no tint).
+        cmap : {"viridis", "entropy"}
+            The field's colours; ``"entropy"`` runs from the light floor (0, explored) to a
+            dark amber (1, unexplored).
 
         Returns
         -------
@@ -229,6 +247,13 @@ class OverlayRenderer:
         # Layers on a packed-RGBA uint32 canvas: one element per pixel keeps gathers cheap.
         canvas = self._base32.copy()
         free = self._free_px
+        if walls is not None:
+            wl = np.asarray(walls, bool)
+            if wl.shape != gshape:
+                raise ValueError(f"walls shape {wl.shape} != grid shape {gshape}")
+            wpx = self._up(wl) & self._inside
+            free = self._inside & ~wpx
+            canvas = np.where(self._inside, np.where(wpx, _pack(OBST_RGB), _pack(FREE_RGB)), _pack(PAD_RGB))
         if field is not None:
             f = np.asarray(field, np.float64)
             if f.shape != gshape:
@@ -237,7 +262,9 @@ class OverlayRenderer:
             finite = np.isfinite(f)
             if lo is None and finite.any():
                 lo, hi = float(f[finite].min()), float(f[finite].max())
-            cells = _LUT32[_lut_index(f, lo, hi)]
+            if cmap not in _LUTS32:
+                raise ValueError(f"cmap must be one of {sorted(_LUTS32)}, got {cmap!r}")
+            cells = _LUTS32[cmap][_lut_index(f, lo, hi)]
             cells[~finite] = 0                               # 0 = transparent
             px = self._up(cells)
             np.copyto(canvas, px, where=free & (px != 0))
@@ -247,18 +274,26 @@ class OverlayRenderer:
                 raise ValueError(f"owner shape {o.shape} != grid shape {gshape}")
             op = np.where(self._inside, self._up(o.astype(np.int32)), -1)
             own = op >= 0
-            if field is None:
-                n_own = int(o.max(initial=-1)) + 1
-                if n_own > 0:
-                    tint = np.array([(6 * FREE_RGB.astype(int) + 4 * np.array(self._color(k, colors)))
-                                     // 10 for k in range(n_own)], np.uint8)
-                    lut = _pack(tint)
-                    np.copyto(canvas, lut[np.maximum(op, 0)], where=free & own)
+            n_own = int(o.max(initial=-1)) + 1
+            img = _unpack(canvas)
+            if n_own > 0:
+                cols = np.array([self._color(k, colors) for k in range(n_own)], np.float32)
+                w = 0.4 if field is None else float(tint)
+                sel = free & own
+                if w > 0 and sel.any():
+                    under = img[sel].astype(np.float32)
+                    img[sel] = ((1 - w) * under + w * cols[op[sel]]).astype(np.uint8)
             edge = np.zeros(op.shape, bool)
             edge[:, 1:] = (op[:, 1:] != op[:, :-1]) & own[:, 1:] & own[:, :-1]
             edge[1:, :] |= (op[1:, :] != op[:-1, :]) & own[1:, :] & own[:-1, :]
-            np.copyto(canvas, _EDGE32, where=edge & free)
-        img = _unpack(canvas) if (field is not None or owner is not None) else self._base.copy()
+            edge[:, :-1] |= edge[:, 1:]                      # 2 px wide
+            edge[:-1, :] |= edge[1:, :]
+            edge &= free
+            if edge.any():
+                lum = img[edge].astype(np.float32) @ np.array([0.299, 0.587, 0.114], np.float32)
+                img[edge] = np.where((lum > 110)[:, None], np.uint8(0), np.uint8(255))
+        else:
+            img = _unpack(canvas) if (field is not None or walls is not None) else self._base.copy()
         if trajectories is not None:
             for k, tr in enumerate(trajectories):
                 tr = np.asarray(tr, float)

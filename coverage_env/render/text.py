@@ -16,7 +16,7 @@ from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["caption", "format_caption", "put_text"]
+__all__ = ["caption", "caption_bar", "format_caption", "put_text"]
 
 
 @lru_cache(maxsize=8)
@@ -117,3 +117,27 @@ def caption(img: np.ndarray, text: str, *, size: int = 12, copy: bool = True) ->
     if text:
         put_text(out, text, (4, 2), size=size)
     return out
+
+
+def caption_bar(img: np.ndarray, text: str, *, size: int | None = None,
+                background: tuple[int, int, int] = (32, 34, 40),
+                color: tuple[int, int, int] = (255, 255, 255)) -> np.ndarray:
+    """A new image: ``img`` below a bar that holds ``text`` (lines split on newlines), so the
+    caption covers nothing of the picture.  ``size`` (font height, px) defaults to the
+    image's width / 48, at least 14: legible in a video at its own size.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from coverage_env.render import caption_bar
+    >>> out = caption_bar(np.zeros((100, 480, 3), np.uint8), "step 1  H 3.2")
+    >>> out.shape[0] > 100 and out.shape[1] == 480, bool((out[100:] == 0).all())
+    (True, True)
+    """
+    size = int(size) if size is not None else max(14, img.shape[1] // 48)
+    lines = max(1, text.count("\n") + 1)
+    h = int(round(lines * size * 1.25 + size * 0.5))
+    bar = np.empty((h, img.shape[1], 3), np.uint8)
+    bar[:] = background
+    put_text(bar, text, (max(4, size // 2), max(2, size // 4)), size=size, color=color, background=None)
+    return np.concatenate([bar, img], axis=0)
