@@ -19,6 +19,8 @@ LAYERS = ("geometry", "exploration", "maps", "tasks", "policies", "sim", "render
 BASE = ("_assets",)  # imported by any layer, importing none
 #: private reads of another object that are the same class's (comparison of two planners)
 SAME_CLASS = {("coverage_env/tasks/team.py", "other", "_key")}
+#: the standard library's public names that start with an underscore
+STDLIB = {("os", "_exit")}
 
 
 def _modules(folder: Path) -> list[Path]:
@@ -97,5 +99,5 @@ def _private_reads(path: Path) -> set[tuple[str, str, str]]:
 def test_no_module_reads_another_packages_private_attributes():
     paths = [p for p in _modules(PKG) if "geometry" not in p.relative_to(PKG).parts[:1]]
     paths += _modules(ROOT / "baselines")
-    found = set().union(*(_private_reads(p) for p in paths)) - SAME_CLASS
+    found = {r for r in set().union(*(_private_reads(p) for p in paths)) - SAME_CLASS if r[1:] not in STDLIB}
     assert not found, f"private attributes read across objects: {sorted(found)}"
