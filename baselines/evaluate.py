@@ -61,9 +61,10 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["run_episode", "parse_seeds", "main", "summarise", "CSV_COLUMNS", "THRESHOLDS"]
+from coverage_env.episode import THRESHOLDS, first_reached  # one definition, re-exported
+from coverage_env.episode import run_episode as run_env_episode
 
-THRESHOLDS = (0.90, 0.95, 0.99)
+__all__ = ["run_episode", "parse_seeds", "main", "summarise", "CSV_COLUMNS", "THRESHOLDS", "first_reached"]
 CSV_COLUMNS = ["scenario", "policy", "seed", "steps", "final_H", "H0", "H_over_H0", "explored_fraction",
                "steps_to_90", "steps_to_95", "steps_to_99", "return", "path_length", "collisions",
                "ms_per_step", "terminated", "sim_failure", "max_cycles", "map_index"]
@@ -123,43 +124,21 @@ def run_episode(scenario: str, policy: str, seed: int, max_cycles: int | None = 
             keeper = RoomKeeper(env, robot=k)
             keeper.reset(obs)
             keepers.append(keeper)
-        team = [i for i in range(env.n) if i not in env.scenario.external]
-        a0 = env.possible_agents[0]
-        H = [float(infos[a0]["H"])]
-        explored = [float(infos[a0]["explored_fraction"])]
-        H0 = H[0]
-        prev = np.asarray(obs[a0]["positions"], float)
-        path = 0.0
         if video is not None:
             from coverage_env.render import VideoWriter
 
             Path(video).parent.mkdir(parents=True, exist_ok=True)
             writer = VideoWriter(video, fps=env.metadata["render_fps"])
             writer.append(env.render())
-        busy = 0.0
-        steps = 0
-        ret = 0.0
-        terminated = False
-        while env.agents:
-            t0 = time.perf_counter()
-            act = dict(pol(obs))
-            for keeper in keepers:
-                act.update(keeper(obs))
-            for a in env.agents:
-                if a not in act:
-                    act[a] = np.zeros(2, np.float32)
-            obs, rewards, terms, truncs, infos = env.step(act)
-            busy += time.perf_counter() - t0
-            steps += 1
-            ret += float(rewards[a0])
-            terminated = any(terms.values())
-            H.append(float(infos[a0]["H"]))
-            explored.append(float(infos[a0]["explored_fraction"]))
-            pos = np.asarray(obs[a0]["positions"], float)
-            path += float(np.linalg.norm(pos[team] - prev[team], axis=1).sum())
-            prev = pos
+
+        def frame(step, obs, rewards, infos):
             if writer is not None:
                 writer.append(env.render())
+
+        ep = run_env_episode(env, pol, obs, infos, keepers=keepers, on_step=frame)
+        a0 = env.possible_agents[0]
+        infos, steps, H, explored, H0 = ep.last_infos, ep.steps, ep.H, ep.explored, ep.H[0]
+        path, ret, terminated, busy = ep.path_length, ep.ret, ep.terminated, ep.policy_s + ep.env_s
         last = infos[a0]
         reach = first_reached(explored)
         label = scenario_label(scenario, kw.get("map_split"))
@@ -167,7 +146,7 @@ def run_episode(scenario: str, policy: str, seed: int, max_cycles: int | None = 
             "scenario": label, "policy": policy, "seed": int(seed), "steps": steps,
             "final_H": H[-1], "H0": H0, "H_over_H0": H[-1] / H0 if H0 > 0 else math.nan,
             "explored_fraction": explored[-1], **reach, "return": ret, "path_length": path,
-            "collisions": float(sum(infos[env.possible_agents[i]]["collisions_total"] for i in team)),
+            "collisions": ep.collisions,
             "ms_per_step": 1000.0 * busy / max(steps, 1), "terminated": bool(terminated),
             "sim_failure": bool(last["sim_failure"]), "max_cycles": int(env.scenario.max_cycles),
             "map_index": env.map_index,
@@ -187,21 +166,6 @@ def run_episode(scenario: str, policy: str, seed: int, max_cycles: int | None = 
         if writer is not None:
             writer.close()
         env.close()
-
-
-def first_reached(explored, thresholds=THRESHOLDS) -> dict:
-    """``{"steps_to_90": step, ...}``: the first step (index of the trace, 0 = after reset)
-    at which the explored fraction is at or above each threshold; ``None`` if never.
-
-    >>> first_reached([0.0, 0.5, 0.95, 0.91, 0.99, 1.0])
-    {'steps_to_90': 2, 'steps_to_95': 2, 'steps_to_99': 4}
-    """
-    ex = np.asarray(explored, float)
-    out = {}
-    for th in thresholds:
-        hit = np.flatnonzero(ex >= th)
-        out[f"steps_to_{round(th * 100)}"] = int(hit[0]) if hit.size else None
-    return out
 
 
 def _config(scenario, policy, seed, max_cycles, split=None) -> dict:

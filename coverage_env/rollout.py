@@ -31,11 +31,8 @@ import json
 import time
 from pathlib import Path
 
-import numpy as np
-
 __all__ = ["rollout", "main"]
 
-THRESHOLDS = (0.9, 0.95, 0.99)
 
 
 def rollout(scenario: str = "office_exploration", *, seed: int = 0, out: str | Path | None = "runs",
@@ -64,6 +61,7 @@ def rollout(scenario: str = "office_exploration", *, seed: int = 0, out: str | P
         Other scenario options.
     """
     import coverage_env
+    from coverage_env.episode import run_episode
     from coverage_env.policies import GeodesicLloydPolicy, RoomKeeper
     from coverage_env.tasks import get_scenario
 
@@ -91,10 +89,6 @@ def rollout(scenario: str = "office_exploration", *, seed: int = 0, out: str | P
     policy.reset()
     for kp in keepers:
         kp.reset(obs)
-    first = infos[env.possible_agents[0]]
-    H0 = first["H"]
-    H, explored = [H0], [first["explored_fraction"]]
-    ret = 0.0
     writer = None
     if want_frames:
         from coverage_env.render import VideoWriter
@@ -106,42 +100,35 @@ def rollout(scenario: str = "office_exploration", *, seed: int = 0, out: str | P
         from tqdm.auto import tqdm
 
         bar = tqdm(total=spec.max_cycles, desc=spec.name, unit="step", disable=None)  # off without a TTY
+
+    def on_step(step, obs, rewards, infos):
+        last = next(iter(infos.values()))
+        if writer is not None and (step % every == 0 or not env.agents):
+            writer.append(env.frame(note=_modes_note(policy)))
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(H=f"{last['H']:.4g}", explored=f"{100 * last['explored_fraction']:.1f}%")
+
     t0 = time.perf_counter()
-    steps = 0
-    last = first
     try:
-        while env.agents:
-            actions = policy(obs)
-            for kp in keepers:
-                actions.update(kp(obs))
-            obs, rewards, terms, truncs, infos = env.step(actions)
-            steps += 1
-            ret += next(iter(rewards.values()))
-            last = next(iter(infos.values()))
-            H.append(last["H"])
-            explored.append(last["explored_fraction"])
-            if writer is not None and (steps % every == 0 or not env.agents):
-                writer.append(env.frame(note=_modes_note(policy)))
-            if bar is not None:
-                bar.update(1)
-                bar.set_postfix(H=f"{last['H']:.4g}", explored=f"{100 * last['explored_fraction']:.1f}%")
+        ep = run_episode(env, policy, obs, infos, keepers=keepers, on_step=on_step)
     finally:
         if bar is not None:
             bar.close()
         if writer is not None:
             writer.close()
     wall = time.perf_counter() - t0
-    ex = np.asarray(explored)
-    to = {f"steps_to_{int(100 * t)}": (int(np.argmax(ex >= t)) if np.any(ex >= t) else None) for t in THRESHOLDS}
+    last = next(iter(ep.last_infos.values()))
+    H0 = ep.H[0]
     summary = {
-        "scenario": spec.id, "seed": seed, "steps": steps, "H0": H0, "final_H": last["H"],
-        "H_over_H0": last["H"] / H0, "H_ref": first["H_ref"], "return": ret,
-        "explored_fraction": last["explored_fraction"], **to,
-        "collisions": sum(infos[a]["collisions_total"] for a in infos) if infos else 0.0,
-        "sim_failure": bool(last["sim_failure"]), "ms_per_step": 1e3 * wall / max(steps, 1),
+        "scenario": spec.id, "seed": seed, "steps": ep.steps, "H0": H0, "final_H": ep.H[-1],
+        "H_over_H0": ep.H[-1] / H0, "H_ref": ep.H_ref, "return": ep.ret,
+        "explored_fraction": ep.explored[-1], **ep.reached, "collisions": ep.collisions,
+        "sim_failure": bool(last["sim_failure"]), "ms_per_step": 1e3 * wall / max(ep.steps, 1),
     }
+    H, explored = ep.H, ep.explored
     if out_dir is not None:
-        _final_picture(env, out_dir / f"{stem}_final.png", step=steps, H=last["H"])
+        _final_picture(env, out_dir / f"{stem}_final.png", step=ep.steps, H=ep.H[-1])
         (out_dir / f"{stem}.json").write_text(json.dumps({**summary, "H": H, "explored": explored}, indent=1))
         summary["video"] = str(writer.path) if writer is not None else None
         summary["picture"] = str(out_dir / f"{stem}_final.png")
@@ -153,8 +140,10 @@ def rollout(scenario: str = "office_exploration", *, seed: int = 0, out: str | P
 def _modes_note(policy) -> str | None:
     """What each robot of the reference policy is doing (``policy.modes``), for the caption."""
     modes = getattr(policy, "modes", None)
-    if not modes:
+    if modes is None:
         return None
+    if not modes:  # before the first step: the line is kept, so every frame has one size
+        return "policy: -"
     return "policy: " + "  ".join(f"{a.replace('robot_', 'r')} {m}" for a, m in modes.items())
 
 

@@ -74,6 +74,7 @@ def measure(scenario: str = "office_exploration", steps: int = 200, seed: int = 
     import numpy as np
 
     import coverage_env
+    from coverage_env.episode import run_episode
     from coverage_env.policies import GeodesicLloydPolicy, RoomKeeper
 
     if policy not in ("reference", "random"):
@@ -91,21 +92,14 @@ def measure(scenario: str = "office_exploration", steps: int = 200, seed: int = 
     # scripted stand-in, timed with the policy
     keepers = [RoomKeeper(env, robot=k) for k in env.scenario.external]
     t_reset = time.perf_counter()
-    obs, _ = env.reset(seed=seed)
+    obs, infos = env.reset(seed=seed)
     t_reset = time.perf_counter() - t_reset
     if policy == "reference":
         ref.reset()
     for kp in keepers:
         kp.reset(obs)
 
-    def act(o):
-        a = ref(o)
-        for kp in keepers:
-            a.update(kp(o))
-        return a
-
-    for _ in range(warmup):
-        obs, *_ = env.step(act(obs))
+    warm = run_episode(env, ref, obs, infos, keepers=keepers, max_steps=warmup)
     tm = _Timers()
     tm.wrap(env.sim, "step", "physics")
     tm.wrap(env.sim, "lidar", "lidar")
@@ -117,15 +111,10 @@ def measure(scenario: str = "office_exploration", steps: int = 200, seed: int = 
 
     for name in ("voronoi_sweep", "power_voronoi_sweep"):  # the sweeps' share of the team's tessellation
         tm.wrap(voronoi, name, "  the sweep", inside="tessellation")
-    t_policy = 0.0
-    n = 0
     t0 = time.perf_counter()
-    while env.agents and n < steps:
-        t1 = time.perf_counter()
-        actions = act(obs)
-        t_policy += time.perf_counter() - t1
-        obs, *_ = env.step(actions)
-        n += 1
+    ep = run_episode(env, ref, warm.last_obs, warm.last_infos, keepers=keepers, max_steps=steps)
+    n = max(ep.steps, 1)
+    t_policy = ep.policy_s
     wall = time.perf_counter() - t0
     tm.restore()
     parts = {k: 1e3 * v / n for k, v in tm.total.items()}

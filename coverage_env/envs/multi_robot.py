@@ -616,11 +616,14 @@ class CoverageParallelEnv(ParallelEnv):
         explored = self._explored() if self.exploration else None
         right = ("the team's belief (amber: unexplored), each robot's cell tinted" if self.exploration
                  else "the known map, each robot's geodesic cell tinted")
-        text = format_caption(step=self._t, H=self._H, explored=explored)
-        text += f"\nleft: MuJoCo (the true map) | right: {right}"
-        if note:
-            text += f"\n{note}"
-        return caption_bar(img, text, size=max(12, img.shape[1] // 60))
+        head = f"\nleft: MuJoCo (the true map) | right: {right}"
+        text = format_caption(step=self._t, H=self._H, explored=explored) + head
+        # the bar's height fits the longest caption of the episode: every frame one size
+        longest = format_caption(step=10 ** 7, H=-1.2345e-300, explored=1.0 if explored is not None else None) + head
+        if note is not None:
+            text += f"\n{note or ' '}"
+            longest += "\n" + "  ".join(["policy:"] + [f"r{k} goto:last_resort" for k in range(self.n)])
+        return caption_bar(img, text, size=max(12, img.shape[1] // 60), reserve=longest)
 
     def overlay(self, size: int | None = None) -> np.ndarray:
         """The coverage overlay alone (no GL needed): on exploration tasks the team's entropy

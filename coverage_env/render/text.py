@@ -121,10 +121,12 @@ def caption(img: np.ndarray, text: str, *, size: int = 12, copy: bool = True) ->
 
 def caption_bar(img: np.ndarray, text: str, *, size: int | None = None,
                 background: tuple[int, int, int] = (32, 34, 40),
-                color: tuple[int, int, int] = (255, 255, 255)) -> np.ndarray:
+                color: tuple[int, int, int] = (255, 255, 255), reserve: str | None = None) -> np.ndarray:
     """A new image: ``img`` below a bar that holds ``text`` (lines split on newlines), so the
     caption covers nothing of the picture.  ``size`` (font height, px) defaults to the
-    image's width / 48, at least 14: legible in a video at its own size.
+    image's width / 48, at least 14: legible in a video at its own size.  Lines too long
+    for the width are wrapped; ``reserve`` (the longest text the caller will show) fixes the
+    bar's height, so every frame of a video has one size.
 
     Examples
     --------
@@ -135,9 +137,33 @@ def caption_bar(img: np.ndarray, text: str, *, size: int | None = None,
     (True, True)
     """
     size = int(size) if size is not None else max(14, img.shape[1] // 48)
+    width = img.shape[1] - 2 * max(4, size // 2)
+    text = _wrap(text, size, width)
     lines = max(1, text.count("\n") + 1)
+    if reserve is not None:
+        lines = max(lines, _wrap(reserve, size, width).count("\n") + 1)
     h = int(round(lines * size * 1.25 + size * 0.5))
     bar = np.empty((h, img.shape[1], 3), np.uint8)
     bar[:] = background
     put_text(bar, text, (max(4, size // 2), max(2, size // 4)), size=size, color=color, background=None)
     return np.concatenate([bar, img], axis=0)
+
+
+def _wrap(text: str, size: int, width: int) -> str:
+    """``text`` with its lines broken at spaces so that each fits ``width`` pixels."""
+    from PIL import Image, ImageDraw
+
+    draw = ImageDraw.Draw(Image.new("L", (1, 1)))
+    font = _font(int(size))
+    out = []
+    for line in text.split("\n"):
+        words, cur = line.split(" "), ""
+        for w in words:
+            trial = w if not cur else f"{cur} {w}"
+            if cur and draw.textlength(trial, font=font) > width:
+                out.append(cur)
+                cur = w
+            else:
+                cur = trial
+        out.append(cur)
+    return "\n".join(out)
