@@ -205,8 +205,7 @@ class Scenario:
         Exploration is done (the episode terminates) when this fraction of the observable
         floor cells is explored (the truly free cells a robot's lidar can cross from where its
         body fits: :mod:`coverage_env.tasks.observable`; on the office all of them).  Not 1:
-        on the office a strip of 15 cells (0.02 %) beside one wall was crossed by no ray in
-        900 steps of the reference policy (seed 0).
+        a few cells beside walls may be crossed by no ray for a long time (CHANGELOG.md).
     free_thresh, exclude_border : float or None, bool
         Map loading (see :func:`coverage_env.maps.load_map`): override the YAML's
         ``free_thresh`` (Levine Hall needs 0.1: its outside is light grey), and ignore free

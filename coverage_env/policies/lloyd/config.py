@@ -76,8 +76,8 @@ class LloydConfig:
         A banned target bans every vertex within this distance (m) of it.
     view_reach : float
         How far (m) from a frontier cell the configuration space excludes (a slot narrower
-        than the body, a free pocket no robot's part holds) a robot may stand to see it.
-        3 m: with 1.5 m, Stata seed 0 ended 2 cells short at 6,000 steps.
+        than the body, a free pocket no robot's part holds) a robot may stand to see it
+        (1.5 m left a wedge between diagonal walls unseen on a real map: CHANGELOG.md).
     sight_limit : float
         A view stand's straight line of sight is blocked by a cell whose occupancy exceeds
         this (0.49: a never-seen cell, 0.5, blocks; it may be wall).
