@@ -71,13 +71,20 @@ def rollout(scenario: str = "office_exploration", *, seed: int = 0, out: str | P
         overrides["max_cycles"] = max_cycles
     if size is not None:
         overrides["render_size"] = size
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
     out_dir = None if out is None else Path(out)
-    if out_dir is not None:
-        if out_dir.exists() and not out_dir.is_dir():
-            raise ValueError(f"--out {out_dir} exists and is not a folder")
-        out_dir.mkdir(parents=True, exist_ok=True)
+    if out_dir is not None and out_dir.exists() and not out_dir.is_dir():
+        raise ValueError(f"--out {out_dir} exists and is not a folder")
     want_frames = video and out_dir is not None
+    # the env first: a bad scenario option or map file is an error before anything is written
     env = coverage_env.parallel_env(scenario, render_mode="rgb_array" if want_frames else None, **overrides)
+    if out_dir is not None:
+        try:
+            out_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            env.close()
+            raise ValueError(f"--out {out_dir}: cannot write there ({e.strerror or e})") from None
     spec = env.scenario
     # a map other than the scenario's own goes into the file names (no run overwrites another's)
     own_map = get_scenario(spec.name).map
@@ -182,7 +189,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         r = rollout(a.scenario, seed=a.seed, out=a.out, max_cycles=a.max_cycles, video=not a.no_video,
                     every=a.every, size=a.size, **extra)
-    except ValueError as exc:
+    except (ValueError, OSError) as exc:  # bad options, map files: a message, not a traceback
         p.error(str(exc))
     print(f"{r['scenario']} seed {r['seed']}: {r['steps']} steps, {r['ms_per_step']:.1f} ms/step")
     print(f"final H = {r['final_H']:.6g}  (H / H_0 = {r['H_over_H0']:.4f}, H_0 = {r['H0']:.6g}, "

@@ -171,3 +171,55 @@ def test_human_render_with_an_unreachable_display_warns_and_survives(monkeypatch
         assert env.render() is None
     assert any("cannot open the display" in str(x.message) for x in w)
     env.close()
+
+
+#: (command-line arguments, message fragment): every flag of the two commands a user runs
+ROLLOUT_FLAGS = [
+    (["--scenario", "office_explore"], "unknown scenario"),
+    (["--seed", "-1"], "seed must be a non-negative integer"),
+    (["--seed", "x"], "invalid int value"),
+    (["--max-cycles", "0"], "max_cycles must be >= 1"),
+    (["--every", "0"], "every must be >= 1"),
+    (["--size", "10"], "render_size must be >= 64"),
+    (["--map", "no_such_map.yaml"], "no_such_map"),
+    (["--cell-size", "-1"], "cell_size must be > 0"),
+    (["--free-thresh", "2"], "free_thresh must be < 1"),
+]
+EVALUATE_FLAGS = [
+    (["--scenarios", "nope"], "unknown scenario"),
+    (["--policies", "nope"], "unknown policy"),
+    (["--seeds", "a-b"], "malformed seed"),
+    (["--seeds", "0-100000000"], "more than 100,000"),
+    (["--max-cycles", "0"], "--max-cycles must be a positive integer"),
+    (["--workers", "0"], "--workers must be at least 1"),
+    (["--split", "val"], "invalid choice"),
+    (["--ray-address", "x:1"], "--ray-address needs --ray"),
+]
+
+
+@pytest.mark.parametrize("args,message", ROLLOUT_FLAGS, ids=[" ".join(a) for a, _ in ROLLOUT_FLAGS])
+def test_rollout_flags_fail_before_any_work(args, message, tmp_path, capsys):
+    from coverage_env import rollout
+
+    out = tmp_path / "runs"
+    with pytest.raises(SystemExit) as e:
+        rollout.main(["--scenario", "l_shape_coverage", "--no-video", "--out", str(out), *args])
+    assert e.value.code == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("args,message", EVALUATE_FLAGS, ids=[" ".join(a) for a, _ in EVALUATE_FLAGS])
+def test_evaluate_flags_fail_before_any_work(args, message, tmp_path, capsys):
+    from baselines import evaluate
+
+    out = tmp_path / "res"
+    base = {"--scenarios": "l_shape_coverage", "--policies": "random", "--seeds": "0", "--out": str(out)}
+    for k, v in zip(args[::2], args[1::2]):
+        base[k] = v
+    argv = [x for kv in base.items() for x in kv]
+    with pytest.raises(SystemExit) as e:
+        evaluate.main(argv)
+    assert e.value.code == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
