@@ -24,7 +24,8 @@ Written to ``DIR``:
   iteration (``buffer.npz`` beside it: the imitation's aggregated data set, every
   ``--save-every`` seconds and at the end); ``--resume`` continues from it (episodes running
   at the checkpoint are dropped: the envs start new ones, so a resumed run is not bit for bit
-  an uninterrupted one);
+  an uninterrupted one; ``--lr`` given with ``--resume`` replaces the saved step size);
+  SIGTERM or Ctrl-C ends the iteration under way, saves everything and exits;
 * ``policy.pt`` (weights and their input description only, under 1 MB) and ``policy.json``
   (the command, hardware, budget and last curve row): what ``baselines/learned/checkpoints``
   ships.
@@ -253,6 +254,9 @@ class Trainer:
             self.ep_count = list(c["ep_count"])
             self.rng.bit_generator.state = resume["numpy_rng"]
             torch.set_rng_state(resume["torch_rng"])
+            if args.lr is not None:  # an --lr given to --resume replaces the saved step size
+                for g in self.opt.param_groups:
+                    g["lr"] = float(args.lr)
             self.load_extra(resume)
         self.obs = [None] * args.envs
         self.ep_return = [0.0] * args.envs
@@ -332,7 +336,14 @@ class Trainer:
         wall0 = self.wall
         last_buffer_save = time.perf_counter()
         row = {}
-        while self.env_steps < args.steps:
+        stop = []
+        import signal
+
+        def _stop(signum, frame):  # SIGTERM / SIGINT: finish the iteration, save, exit
+            stop.append(signum)
+
+        old_handlers = {sig: signal.signal(sig, _stop) for sig in (signal.SIGTERM, signal.SIGINT)}
+        while self.env_steps < args.steps and not stop:
             t0 = time.perf_counter()
             steps0 = self.env_steps
             row = self.iterate()
@@ -357,6 +368,11 @@ class Trainer:
             if args.time_limit is not None and self.wall - wall0 > args.time_limit:
                 print(f"\n--time-limit {args.time_limit:g} s reached at {self.env_steps} steps", file=sys.stderr)
                 break
+        for sig, h in old_handlers.items():
+            signal.signal(sig, h)
+        if stop:
+            print(f"\nstopped by signal {stop[0]} at {self.env_steps} steps (saved; --resume continues)",
+                  file=sys.stderr)
         bar.close()
         self.save(final=True)
         self.save_buffer()

@@ -149,7 +149,7 @@ def test_window_from_global_map_is_the_envs_egocentric_window():
 # (global layout, map_split="test", reset(seed=0)).  Regenerate after retraining with
 #   python -c "import tests.test_learned as t; t.print_pins()"
 PINNED = {
-    "imitation": None,
+    "imitation": [[0.274891, 0.943967], [0.285816, -0.850327], [0.120586, 0.935086]],
     "ppo": None,
 }
 
