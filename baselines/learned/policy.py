@@ -85,13 +85,19 @@ class LearnedPolicy:
     checkpoint : path, optional
         A checkpoint written by ``python -m baselines.train`` (``policy.pt`` or a training
         ``checkpoint.pt``); the shipped one for :attr:`algo` by default.
+    threads : int or None
+        ``torch.set_num_threads`` for the process (1 by default: the network is small, and
+        on a loaded 2-core host two threads made a call 59 ms against 7.6 ms); ``None``
+        leaves torch's setting alone.
     """
 
     name = "learned"
     algo = BEST
 
-    def __init__(self, env, *, checkpoint=None, **_ignored) -> None:
+    def __init__(self, env, *, checkpoint=None, threads: int | None = 1, **_ignored) -> None:
         torch = require_torch()
+        if threads is not None:
+            torch.set_num_threads(int(threads))
         self.torch = torch
         path = Path(checkpoint) if checkpoint is not None else shipped_checkpoint(self.algo)
         ck = load_checkpoint(path)
