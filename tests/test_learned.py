@@ -150,7 +150,7 @@ def test_window_from_global_map_is_the_envs_egocentric_window():
 #   python -c "import tests.test_learned as t; t.print_pins()"
 PINNED = {
     "imitation": [[0.274891, 0.943967], [0.285816, -0.850327], [0.120586, 0.935086]],
-    "ppo": None,
+    "ppo": [[0.603554, 0.956711], [0.446353, -0.912762], [0.205767, 0.935035]],
 }
 
 
