@@ -62,6 +62,7 @@ nav:
       - policy.md
       - figures.md
       - benchmarks.md
+      - learned.md
       - real-maps.md
   - changelog.md
   - API reference:
