@@ -223,3 +223,23 @@ def test_evaluate_flags_fail_before_any_work(args, message, tmp_path, capsys):
     assert e.value.code == 2
     assert message in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_the_policy_refuses_what_is_not_its_envs(lshape):
+    from coverage_env.policies import GeodesicLloydPolicy
+
+    policy = GeodesicLloydPolicy(lshape)
+    lshape.reset(seed=0)
+    policy.reset()
+    other = coverage_env.parallel_env("office_coverage", max_cycles=2, **SMALL)
+    o2, _ = other.reset(seed=0)
+    with pytest.raises(ValueError, match="unknown agent|the env it was built for"):
+        policy(o2)
+    with pytest.raises(ValueError, match="observations must be a dict"):
+        policy([1, 2])
+    with pytest.raises(TypeError, match="unknown LloydConfig field"):
+        GeodesicLloydPolicy(lshape, gian=2.0)
+    with pytest.raises(ValueError, match="gain"):
+        GeodesicLloydPolicy(lshape, gain=-1.0)
+    with pytest.raises(TypeError, match="needs a coverage_env env"):
+        GeodesicLloydPolicy(object())

@@ -60,6 +60,11 @@ class TeamPolicy:
     name = "base"
 
     def __init__(self, env, *, margin: float = 0.05, lookahead: float = 0.35) -> None:
+        missing = [k for k in ("scenario", "grid", "possible_agents", "max_linear", "max_angular", "body_radius")
+                   if not hasattr(env, k)]
+        if missing:
+            raise TypeError(f"{type(self).__name__} needs a coverage_env env (or its static description); "
+                            f"{type(env).__name__} has no {', '.join(missing)}")
         s = env.scenario
         self.scenario = s
         self.agents = list(env.possible_agents)
@@ -115,9 +120,19 @@ class TeamPolicy:
         """The team's entropy / ln 2 and occupancy grids and every robot's world pose
         ``(n, 3)``, float32: from the observations in the ``global`` layout, else from
         ``env.state()`` (the same values)."""
+        if not isinstance(observations, dict):
+            raise ValueError(f"observations must be a dict agent -> observation, got {type(observations).__name__}")
+        unknown = sorted(set(observations) - set(self.index))
+        if unknown:
+            raise ValueError(f"observations of unknown agent(s) {unknown}: this policy was built for "
+                             f"{self.agents} (an env of another scenario or team?)")
         if self._state_of is None:
             any_obs = next(iter(observations.values()))
             maps = np.asarray(any_obs["maps"])
+            if maps.shape[:2] != self.shape or np.shape(any_obs["positions"]) != (len(self.agents), 2):
+                raise ValueError(f"observations have maps {maps.shape[:2]} and positions "
+                                 f"{np.shape(any_obs['positions'])}, but this policy's env has a {self.shape} grid "
+                                 f"and {len(self.agents)} robots: pass the observations of the env it was built for")
             poses = np.zeros((len(self.agents), 3), np.float32)
             poses[:, :2] = any_obs["positions"]
             for a, o in observations.items():
