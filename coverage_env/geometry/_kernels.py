@@ -21,6 +21,14 @@ Why the pieces are as they are
   ``ctab[crow[v], j]`` (one per grid row for the sphere and torus; where every vertex's
   costs agree, as on the plane, a single row and no ``crow``: one load less per vertex,
   4 % of an office sweep, measured).
+  On 8 neighbours without extra edges the equal-offset sweep relaxes the axial slots in a
+  loop of their own and then the diagonal ones (the general loop serves the rest): the
+  same edges in the same order, bit for bit, and each group's branches get their own
+  prediction history (reweighted office views 3-14 % faster, measured; the loop written
+  out per slot measured the same, a helper per slot 7-20x slower -- numba's call or
+  inlining -- and costs formed for all slots at the pop, a branch-free settled mask, a
+  branch-free push, flat tables, merged or aligned records and software prefetch of the
+  next entries measured slower or within the noise).
   What a relaxation touches per vertex is a few bytes, which is what makes the sweep fast:
   the big per-vertex tables of a general graph miss the cache once per vertex.  Hot indices
   are cast to unsigned integers: numba then emits no negative-index wraparound test per
@@ -582,6 +590,129 @@ def voronoi_sweep(
             zv = 0.0
             if zw is not None:
                 zv = zw[v]
+            if n_loop == 8:
+                # 8 neighbours, no extra edge: the relaxation below, written out for the
+                # axial slots and then for the diagonal ones (the same edges in the same
+                # order, so the same results; each group's branches get their own
+                # prediction history and lose the slot-kind tests: 7-15 % of a reweighted
+                # view's sweep, measured).  Edit the three copies together
+                for j in range(4):  # axial: the mean weight of both ends
+                    if not (m >> j) & 1:
+                        continue
+                    w = vi + poff[j]
+                    if remap is not None:
+                        w = np.int64(remap[w])
+                    w = np.uint64(w)
+                    sd = vd[w]
+                    if sd < 0.0:
+                        continue  # settled (most neighbours behind the front)
+                    if zw is not None:
+                        zs = 2.0 * (zv + zw[w])
+                        if not zs < np.inf:
+                            continue  # into or across a blocked cell
+                        nd = d + ctab[row, j] * math.sqrt(0.25 * zs)
+                    else:
+                        nd = d + ctab[row, j]
+                    slack = tol * nd
+                    if nd > sd + slack:
+                        continue  # longer, or settled
+                    if root >= 0:  # the first edge out of a seed
+                        ccode = root * n_slots + j
+                    else:
+                        ccode = code
+                    if nd >= sd - slack:  # a tie with w's tentative label
+                        if k == vk[w]:
+                            if av is not None:
+                                if root >= 0:
+                                    _accumulate(av, w, _AC, 1.0, 0.0, dirs[ccode, 0], dirs[ccode, 1])
+                                else:
+                                    _accumulate(av, w, _AC, c, e, sx, sy)
+                            continue
+                        if not k < vk[w]:
+                            continue  # lowest index wins ties
+                        vk[w] = k  # the lower index takes it over, queued as it is
+                        vf[w] = ccode
+                    else:
+                        bp = np.uint64(np.int64(nd * inv_w) & mask)
+                        nb = bn[bp]
+                        if nb == capacity:
+                            return -1
+                        bq[bp, nb] = w
+                        bn[bp] = nb + 1
+                        live += 1
+                        vd[w] = nd
+                        vk[w] = k
+                        vf[w] = ccode
+                    if av is not None:
+                        if root >= 0:
+                            av[w, _AC] = 1.0
+                            av[w, _AX] = dirs[ccode, 0]
+                            av[w, _AY] = dirs[ccode, 1]
+                            av[w, _AE] = 0.0
+                        else:
+                            av[w, _AC] = c
+                            av[w, _AX] = sx
+                            av[w, _AY] = sy
+                            av[w, _AE] = e
+                for j in range(4, 8):  # diagonal: of the four cells round the corner
+                    if not (m >> j) & 1:
+                        continue
+                    w = vi + poff[j]
+                    if remap is not None:
+                        w = np.int64(remap[w])
+                    w = np.uint64(w)
+                    sd = vd[w]
+                    if sd < 0.0:
+                        continue  # settled (most neighbours behind the front)
+                    if zw is not None:
+                        zs = zv + zw[w] + zw[np.uint64(vi + zoff[j, 2])] + zw[np.uint64(vi + zoff[j, 3])]
+                        if not zs < np.inf:
+                            continue  # into or across a blocked cell
+                        nd = d + ctab[row, j] * math.sqrt(0.25 * zs)
+                    else:
+                        nd = d + ctab[row, j]
+                    slack = tol * nd
+                    if nd > sd + slack:
+                        continue  # longer, or settled
+                    if root >= 0:  # the first edge out of a seed
+                        ccode = root * n_slots + j
+                    else:
+                        ccode = code
+                    if nd >= sd - slack:  # a tie with w's tentative label
+                        if k == vk[w]:
+                            if av is not None:
+                                if root >= 0:
+                                    _accumulate(av, w, _AC, 1.0, 0.0, dirs[ccode, 0], dirs[ccode, 1])
+                                else:
+                                    _accumulate(av, w, _AC, c, e, sx, sy)
+                            continue
+                        if not k < vk[w]:
+                            continue  # lowest index wins ties
+                        vk[w] = k  # the lower index takes it over, queued as it is
+                        vf[w] = ccode
+                    else:
+                        bp = np.uint64(np.int64(nd * inv_w) & mask)
+                        nb = bn[bp]
+                        if nb == capacity:
+                            return -1
+                        bq[bp, nb] = w
+                        bn[bp] = nb + 1
+                        live += 1
+                        vd[w] = nd
+                        vk[w] = k
+                        vf[w] = ccode
+                    if av is not None:
+                        if root >= 0:
+                            av[w, _AC] = 1.0
+                            av[w, _AX] = dirs[ccode, 0]
+                            av[w, _AY] = dirs[ccode, 1]
+                            av[w, _AE] = 0.0
+                        else:
+                            av[w, _AC] = c
+                            av[w, _AX] = sx
+                            av[w, _AY] = sy
+                            av[w, _AE] = e
+                continue
             for j in range(n_loop):
                 if not (m >> j) & 1:
                     continue
