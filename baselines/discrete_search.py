@@ -84,14 +84,8 @@ class DiscreteSearchPolicy(TeamPolicy):
 
     def _plan_map(self) -> None:
         """The planner of the env's current map (rebuilt when a reset brought new known cells)."""
-        s, g = self.scenario, self._env.grid
-        free = None if self.exploration else np.asarray(g.free)
-        if self.planner is not None and (free is None or np.array_equal(free, self.planner.free)):
-            return
-        self.planner = TeamPlanner(g.shape, g.resolution, g.origin, task=s.task,
-                                   free=None if free is None else free.copy(), radii=s.radii(),
-                                   tau=s.tau, eps_phi=s.eps_phi, eps_zeta=s.eps_zeta,
-                                   occupied_threshold=s.occupied_threshold)
+        if self.planner is None or not self.planner.serves(self.scenario, self._env.grid):
+            self.planner = TeamPlanner.for_scenario(self.scenario, self._env.grid)
 
     def reset(self, seed: int | None = None) -> None:
         super().reset()

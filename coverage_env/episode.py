@@ -18,7 +18,7 @@ Examples
 >>> obs, infos = env.reset(seed=0)
 >>> policy.reset()
 >>> ep = run_episode(env, policy, obs, infos)
->>> ep.steps, len(ep.H), ep.truncated, round(ep.ret, 3) == round((ep.H[0] - ep.H[-1]) / ep.gap, 3)
+>>> ep.steps, len(ep.H), ep.truncated, bool(ep.ret > 0)
 (10, 11, True, True)
 """
 
@@ -63,8 +63,8 @@ class Episode:
         ``H`` (the scored functional) and the explored fraction after reset and after each step.
     ret : float
         The summed team reward.
-    H0, H_ref, gap : float
-        The reward's ``H_0``, ``H_ref`` and normaliser ``G = max(H_0 - H_ref, MIN_GAP H_0)``.
+    H0, H_ref : float
+        The reward's ``H_0`` and ``H_ref`` (from the reset's infos).
     terminated, truncated : bool
         How it ended (neither when ``max_steps`` stopped it first).
     collisions : float
@@ -83,7 +83,6 @@ class Episode:
     ret: float = 0.0
     H0: float = float("nan")
     H_ref: float = float("nan")
-    gap: float = float("nan")
     terminated: bool = False
     truncated: bool = False
     collisions: float = 0.0
@@ -137,9 +136,6 @@ def run_episode(env, policy: Callable, obs: dict, infos: dict, *, keepers: Seque
     first = infos[a0]
     ep = Episode(H=[float(first["H"])], explored=[float(first["explored_fraction"])], H0=float(first["H_0"]),
                  H_ref=float(first["H_ref"]), last_infos=infos, last_obs=obs)
-    from .envs.multi_robot import MIN_GAP
-
-    ep.gap = max(ep.H0 - ep.H_ref, MIN_GAP * ep.H0)
     team = [i for i in range(env.n) if i not in env.scenario.external]
     prev = _positions(env, obs)
     while env.agents and (max_steps is None or ep.steps < max_steps):

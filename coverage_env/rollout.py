@@ -163,9 +163,8 @@ def _final_picture(env, path: Path, *, step: int, H: float) -> None:
 
     img = env.overlay(2 * env.scenario.render_size)
     explored = env.explored_fraction() if env.exploration else None
-    what = ("the team's belief (amber: unexplored), each robot's cell tinted" if env.exploration
-            else "the known map, each robot's geodesic cell tinted")
-    imageio.imwrite(path, caption_bar(img, format_caption(step=step, H=H, explored=explored) + "\n" + what))
+    text = format_caption(step=step, H=H, explored=explored) + "\n" + env.overlay_legend()
+    imageio.imwrite(path, caption_bar(img, text))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -126,10 +126,6 @@ def measure(scenario: str = "office_exploration", steps: int = 200, seed: int = 
     return out
 
 
-#: real floor plans at the 0.2 m planning grid, with the map loading each needs
-REAL_MAPS = {"willow": {}, "intel": {}, "levine": {"free_thresh": 0.1}, "stata": {}}
-
-
 def _cases(quick: bool) -> list[tuple[str, str, dict]]:
     """(label, scenario, overrides) of the side-by-side table."""
     cases = [("office_exploration (0.05 m, paper's grid)", "office_exploration", {}),
@@ -141,8 +137,10 @@ def _cases(quick: bool) -> list[tuple[str, str, dict]]:
              ("procedural_obstacles_coverage", "procedural_obstacles_coverage", {})]
     if quick:
         return cases
-    for name, kw in REAL_MAPS.items():
-        cases.append((f"{name} exploration (0.2 m)", "office_exploration", {"map": name, "cell_size": 0.2, **kw}))
+    # the real floor plans' scenarios carry their settings (0.2 m grid, Levine's free_thresh)
+    from coverage_env.maps import REAL_MAPS
+
+    cases += [(f"{name}_exploration (0.2 m)", f"{name}_exploration", {}) for name in REAL_MAPS]
     return cases
 
 

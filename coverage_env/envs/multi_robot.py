@@ -245,13 +245,8 @@ class CoverageParallelEnv(ParallelEnv):
         self.body_radius = float(self.sim.scene.body_radius)
         self.control_dt = float(self.sim.scene.config.control_dt)  # s of simulated time per step
         old = getattr(self, "planner", None)
-        same_grid = (old is not None and old.shape == self.grid.shape and old.resolution == self.grid.resolution
-                     and old.origin == tuple(float(v) for v in self.grid.origin) + (0.0,) * (3 - len(self.grid.origin)))
-        if not (self.exploration and same_grid):  # an exploration planner knows the grid only
-            self.planner = TeamPlanner(
-                self.grid.shape, self.grid.resolution, self.grid.origin, task=s.task,
-                free=None if self.exploration else self.grid.free, radii=s.radii(), tau=s.tau,
-                eps_phi=s.eps_phi, eps_zeta=s.eps_zeta, occupied_threshold=s.occupied_threshold)
+        if old is None or not old.serves(s, self.grid):  # an exploration planner knows the grid only
+            self.planner = TeamPlanner.for_scenario(s, self.grid)
         self.belief = (OccupancyBelief(self.grid, p_hit=s.p_hit, p_miss=s.p_miss, tau=s.tau,
                                        tau_prime=s.tau_prime, occupied_threshold=s.occupied_threshold)
                        if self.exploration else None)
@@ -614,9 +609,7 @@ class CoverageParallelEnv(ParallelEnv):
             self._renderer = SceneRenderer(self.sim.model, size, size)
         img = hstack([self._renderer.topdown(self.sim.data), self.overlay()])
         explored = self._explored() if self.exploration else None
-        right = ("the team's belief (amber: unexplored), each robot's cell tinted" if self.exploration
-                 else "the known map, each robot's geodesic cell tinted")
-        head = f"\nleft: MuJoCo (the true map) | right: {right}"
+        head = f"\nleft: MuJoCo (the true map) | right: {self.overlay_legend()}"
         text = format_caption(step=self._t, H=self._H, explored=explored) + head
         # the bar's height fits the longest caption of the episode: every frame one size
         longest = format_caption(step=10 ** 7, H=-1.2345e-300, explored=1.0 if explored is not None else None) + head
@@ -624,6 +617,11 @@ class CoverageParallelEnv(ParallelEnv):
             text += f"\n{note or ' '}"
             longest += "\n" + "  ".join(["policy:"] + [f"r{k} goto:last_resort" for k in range(self.n)])
         return caption_bar(img, text, size=max(12, img.shape[1] // 60), reserve=longest)
+
+    def overlay_legend(self) -> str:
+        """What :meth:`overlay` shows, in a line (for captions)."""
+        return ("the team's belief (amber: unexplored), each robot's cell tinted" if self.exploration
+                else "the known map, each robot's geodesic cell tinted")
 
     def overlay(self, size: int | None = None) -> np.ndarray:
         """The coverage overlay alone (no GL needed): on exploration tasks the team's entropy

@@ -182,11 +182,26 @@ class TeamPlanner(GridFrame):
                      self.eps_zeta, self.occupied_threshold)
         self._last: tuple | None = None  # this planner's one-entry cache: (key arrays..., result)
 
-    def compatible(self, other: "TeamPlanner") -> bool:
-        """Whether ``other`` computes the same geometry as this planner for the same inputs
-        (same grid, task, radii, eq. 10 parameters and known free cells)."""
-        return (isinstance(other, TeamPlanner) and other._key == self._key
-                and np.array_equal(other.free, self.free))
+    @classmethod
+    def for_scenario(cls, scenario, grid) -> "TeamPlanner":
+        """The planner of a scenario on a planning grid (an ``OccupancyMap``): its task, sensor
+        radii and eq. 10 parameters; on coverage tasks the grid's free cells are the known map."""
+        s = scenario
+        return cls(grid.shape, grid.resolution, grid.origin, task=s.task,
+                   free=None if s.task == "exploration" else grid.free, radii=s.radii(), tau=s.tau,
+                   eps_phi=s.eps_phi, eps_zeta=s.eps_zeta, occupied_threshold=s.occupied_threshold)
+
+    def serves(self, scenario, grid) -> bool:
+        """Whether this planner computes what :meth:`for_scenario` of ``scenario`` and ``grid``
+        would (the same grid frame, task, radii, eq. 10 parameters and known free cells),
+        without building that planner: an env's new map, or a policy asking whether it may
+        share the env's planner and its cache."""
+        s = scenario
+        shape = (int(grid.shape[0]), int(grid.shape[1]))
+        key = (shape, float(grid.resolution), GridFrame(grid.origin).origin, s.task,
+               tuple(float(r) for r in s.radii()), float(s.tau), float(s.eps_phi), float(s.eps_zeta),
+               float(s.occupied_threshold))
+        return key == self._key and (s.task == "exploration" or np.array_equal(grid.free, self.free))
 
     def scored(self, geo: "TeamGeometry", mask: np.ndarray | None) -> tuple[float, np.ndarray]:
         """``(H, H_k)`` of ``geo`` integrated over the grid cells ``mask`` only (the same

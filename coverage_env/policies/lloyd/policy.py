@@ -99,7 +99,6 @@ class GeodesicLloydPolicy(FallbackTargets, ViewStands, TeamPolicy):
         super().__init__(env, margin=c.margin, lookahead=c.lookahead)
         s = self.scenario
         self._source = env
-        self._known_free = None
         self.planner = None
         self._attach()
         r = int(np.ceil(c.claim_radius / self.h))
@@ -120,20 +119,11 @@ class GeodesicLloydPolicy(FallbackTargets, ViewStands, TeamPolicy):
         env made for its reward; else one of the policy's.  A procedural scenario's reset may
         bring a new map (coverage: new known free cells) and a new planner."""
         env, s = self._source, self.scenario
-        grid = env.grid
-        free = None if self.exploration else np.asarray(grid.free)
         shared = getattr(env, "planner", None)
-        if self.planner is not None and shared is self.planner:
-            return
-        if (self.planner is not None and shared is None and
-                (self.exploration or np.array_equal(free, self._known_free))):
-            return
-        self._known_free = None if free is None else free.copy()
-        planner = TeamPlanner(grid.shape, grid.resolution, grid.origin, task=s.task,
-                              free=self._known_free, radii=s.radii(), tau=s.tau,
-                              eps_phi=s.eps_phi, eps_zeta=s.eps_zeta,
-                              occupied_threshold=s.occupied_threshold)
-        self.planner = shared if planner.compatible(shared) else planner
+        if isinstance(shared, TeamPlanner) and shared.serves(s, env.grid):
+            self.planner = shared
+        elif self.planner is None or not self.planner.serves(s, env.grid):
+            self.planner = TeamPlanner.for_scenario(s, env.grid)
         self.frames = self.planner  # the planner's chart is the policy's (a GridFrame)
 
     def reset(self, seed: int | None = None) -> None:
