@@ -77,7 +77,7 @@ ALGOS = ("imitation", "ppo")
 CURVE_COLUMNS = ["iteration", "env_steps", "labelled_states", "episodes", "return_mean", "return_std",
                  "ref_return_mean", "beta", "loss", "value_loss", "entropy", "wall_s", "steps_per_s"]
 #: settings a checkpoint must share with the run that resumes it
-_FIXED = ("algo", "scenario", "window", "pool", "hidden", "envs", "seed", "max_cycles", "map_params")
+_FIXED = ("algo", "scenario", "window", "pool", "hidden", "coarse", "envs", "seed", "max_cycles", "map_params")
 LOG2PIE = 0.5 * math.log(2 * math.pi * math.e)
 
 
@@ -93,6 +93,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--window", type=int, default=64)
     p.add_argument("--pool", type=int, default=2)
     p.add_argument("--hidden", type=int, default=128)
+    p.add_argument("--coarse", type=int, default=0,
+                   help="side of a coarse whole-map view beside the window (0: none; the envs then "
+                        "run in the global layout)")
     p.add_argument("--max-cycles", type=int, default=None, help="episode length (the scenario's by default)")
     p.add_argument("--map-params", default=None, help="JSON dict of the map generator's arguments")
     p.add_argument("--threads", type=int, default=1)
@@ -128,7 +131,7 @@ def _settings(args) -> dict:
     if mp is not None and not isinstance(mp, dict):
         raise ValueError(f"--map-params must be a JSON object, got {args.map_params!r}")
     return {"algo": args.algo, "scenario": args.scenario, "window": int(args.window), "pool": int(args.pool),
-            "hidden": int(args.hidden), "envs": int(args.envs), "seed": int(args.seed),
+            "hidden": int(args.hidden), "coarse": int(args.coarse), "envs": int(args.envs), "seed": int(args.seed),
             "max_cycles": args.max_cycles, "map_params": mp}
 
 
@@ -146,6 +149,8 @@ def validate(args) -> dict:
         raise ValueError(f"--envs must be at least 1, got {args.envs}")
     if args.window % args.pool or args.window < 4 * args.pool:
         raise ValueError(f"--window {args.window} must be a multiple of --pool {args.pool} and >= {4 * args.pool}")
+    if args.coarse < 0:
+        raise ValueError(f"--coarse must be 0 (no whole-map view) or positive, got {args.coarse}")
     if args.max_cycles is not None and args.max_cycles < 1:
         raise ValueError(f"--max-cycles must be at least 1, got {args.max_cycles}")
     if args.init is not None and args.algo != "ppo":
@@ -169,6 +174,8 @@ def _check_meta(meta: dict, settings: dict, n_agents: int, what: str) -> None:
                          f"(pool {meta['pool']}); this run uses egocentric {settings['window']} (pool {settings['pool']})")
     if int(meta["hidden"]) != settings["hidden"]:
         raise ValueError(f"{what} has hidden={meta['hidden']}; this run uses {settings['hidden']}")
+    if int(meta.get("coarse", 0)) != settings["coarse"]:
+        raise ValueError(f"{what} has coarse={meta.get('coarse', 0)}; this run uses {settings['coarse']}")
 
 
 def hardware() -> dict:
@@ -201,7 +208,9 @@ class Trainer:
         self.args, self.settings = args, settings
         self.argv = list(argv)
         self.out = Path(args.out)
-        kw = {"obs_layout": "egocentric", "window": settings["window"], "map_split": "train"}
+        # the whole-map view needs the global layout (the features cut the same window from it)
+        layout = "global" if settings["coarse"] else "egocentric"
+        kw = {"obs_layout": layout, "window": settings["window"], "map_split": "train"}
         if settings["max_cycles"] is not None:
             kw["max_cycles"] = settings["max_cycles"]
         if settings["map_params"]:
@@ -222,11 +231,13 @@ class Trainer:
             init = load_checkpoint(args.init)
             _check_meta(init["meta"], settings, self.n, f"--init checkpoint {args.init}")
         self.envs = [probe] + [coverage_env.parallel_env(settings["scenario"], **kw) for _ in range(args.envs - 1)]
-        self.features = FeatureSpec(probe, settings["window"], settings["pool"])
+        self.features = FeatureSpec(probe, settings["window"], settings["pool"], settings["coarse"])
         self.meta = {"format_note": "baselines.learned", "algo": args.algo, "scenario": settings["scenario"],
                      "scenario_version": getattr(probe.scenario, "version", None),
                      "n_agents": self.n, "obs_layout": "egocentric", "window": settings["window"],
                      "pool": settings["pool"], "vec_dim": self.features.vec_dim, "hidden": settings["hidden"]}
+        if settings["coarse"]:  # only then, so a checkpoint without the view reads as before
+            self.meta["coarse"] = settings["coarse"]
         torch.manual_seed(settings["seed"])
         self.rng = np.random.default_rng([settings["seed"], 7])
         self.model = build_model(self.meta)
@@ -284,14 +295,11 @@ class Trainer:
     def extra_state(self) -> dict:
         return {}
 
-    def tensors(self, obs_list):
-        """Stacked inputs of every robot of every env in ``obs_list``: ``(len * n, ...)``."""
-        wins, vecs = [], []
-        for obs in obs_list:
-            w, v = self.features(obs, self.agents)
-            wins.append(w)
-            vecs.append(v)
-        return np.concatenate(wins), np.concatenate(vecs)
+    def tensors(self, obs_list) -> tuple:
+        """Stacked inputs (windows, vectors[, views]) of every robot of every env in
+        ``obs_list``: each ``(len * n, ...)``."""
+        per_env = [self.features(obs, self.agents) for obs in obs_list]
+        return tuple(np.concatenate(parts) for parts in zip(*per_env))
 
     # -- files
     def save(self, final: bool = False) -> None:
@@ -396,26 +404,33 @@ class Imitation(Trainer):
         self.refs = None
         self._pending_buffer = None
         super().__init__(args, settings, argv)
-        f = self.features
         if self._pending_buffer is None:
-            self.b_win = np.zeros((self.cap, 3, f.side, f.side), np.uint8)
-            self.b_vec = np.zeros((self.cap, f.vec_dim), np.float32)
-            self.b_act = np.zeros((self.cap, 2), np.float32)
+            self.buf = self._empty_buffer()
             self.b_n = 0        # states ever added
         else:
-            self.b_win, self.b_vec, self.b_act, self.b_n = self._pending_buffer
+            self.buf, self.b_n = self._pending_buffer
+
+    def _empty_buffer(self) -> dict:
+        """The aggregated data set's arrays: maps as ``uint8`` (``win``, ``view``), the rest float32."""
+        f, cap = self.features, self.cap
+        buf = {"win": np.zeros((cap, 3, f.side, f.side), np.uint8),
+               "vec": np.zeros((cap, f.vec_dim), np.float32),
+               "act": np.zeros((cap, 2), np.float32)}
+        if f.coarse:
+            from baselines.learned.features import VIEW_CHANNELS
+
+            buf["view"] = np.zeros((cap, VIEW_CHANNELS, f.coarse, f.coarse), np.uint8)
+        return buf
 
     def load_extra(self, ck) -> None:
         path = self.out / "buffer.npz"
         if path.is_file():
             z = np.load(path)
-            f = self.features
-            win = np.zeros((self.cap, 3, f.side, f.side), np.uint8)
-            vec = np.zeros((self.cap, f.vec_dim), np.float32)
-            act = np.zeros((self.cap, 2), np.float32)
+            buf = self._empty_buffer()
             m = min(len(z["act"]), self.cap)
-            win[:m], vec[:m], act[:m] = z["win"][-m:], z["vec"][-m:], z["act"][-m:]
-            self._pending_buffer = (win, vec, act, m)
+            for key, arr in buf.items():
+                arr[:m] = z[key][-m:]
+            self._pending_buffer = (buf, m)
         self._labelled = int(ck.get("labelled", 0))
 
     def extra_state(self) -> dict:
@@ -431,7 +446,7 @@ class Imitation(Trainer):
             return
         order = (np.arange(self.b_n - m, self.b_n) % self.cap)  # oldest first
         tmp = self.out / "buffer.tmp.npz"
-        np.savez(tmp, win=self.b_win[order], vec=self.b_vec[order], act=self.b_act[order])
+        np.savez(tmp, **{key: arr[order] for key, arr in self.buf.items()})
         os.replace(tmp, self.out / "buffer.npz")
 
     def beta(self) -> float:
@@ -447,12 +462,13 @@ class Imitation(Trainer):
         # the first episodes are the reference's; later ones the student's with chance 1 - beta
         self.driver[k] = bool(self.rng.random() < self.beta()) if self.env_steps > 0 else True
 
-    def add(self, win, vec, act) -> None:
+    def add(self, inputs: tuple, act) -> None:
         m = len(act)
         idx = (np.arange(self.b_n, self.b_n + m) % self.cap)
-        self.b_win[idx] = np.rint(np.clip(win, 0.0, 1.0) * 255.0).astype(np.uint8)
-        self.b_vec[idx] = vec
-        self.b_act[idx] = act
+        for key, x in zip(("win", "vec", "view"), inputs):
+            arr = self.buf[key]
+            arr[idx] = np.rint(np.clip(x, 0.0, 1.0) * 255.0).astype(np.uint8) if arr.dtype == np.uint8 else x
+        self.buf["act"][idx] = act
         self.b_n += m
         self._labelled = self.labelled + m
 
@@ -466,10 +482,10 @@ class Imitation(Trainer):
         for _ in range(T):
             labels = [np.stack([np.asarray(self.refs[k](self.obs[k])[a], np.float32) for a in self.agents])
                       for k in range(args.envs)]
-            win, vec = self.tensors(self.obs)
-            self.add(win, vec, np.concatenate(labels))
+            inputs = self.tensors(self.obs)
+            self.add(inputs, np.concatenate(labels))
             with torch.no_grad():
-                mean, _ = self.model.actor(torch.from_numpy(win), torch.from_numpy(vec))
+                mean, _ = self.model.actor(*(torch.from_numpy(x) for x in inputs))
             mean = mean.numpy()
             for k, env in enumerate(self.envs):
                 acts = labels[k] if self.driver[k] else np.clip(mean[k * n:(k + 1) * n], -1, 1)
@@ -487,10 +503,12 @@ class Imitation(Trainer):
         self.model.train()
         for _ in range(args.updates):
             idx = self.rng.integers(0, m, size=min(args.batch, m))
-            w = torch.from_numpy(self.b_win[idx].astype(np.float32) * (1.0 / 255.0))
-            v = torch.from_numpy(self.b_vec[idx])
-            y = torch.from_numpy(self.b_act[idx])
-            mean, log_std = self.model.actor(w, v)
+            x = [torch.from_numpy(self.buf["win"][idx].astype(np.float32) * (1.0 / 255.0)),
+                 torch.from_numpy(self.buf["vec"][idx])]
+            if "view" in self.buf:
+                x.append(torch.from_numpy(self.buf["view"][idx].astype(np.float32) * (1.0 / 255.0)))
+            y = torch.from_numpy(self.buf["act"][idx])
+            mean, log_std = self.model.actor(*x)
             mse = ((mean - y) ** 2).sum(-1).mean()
             nll = (((mean.detach() - y) ** 2) / (2 * torch.exp(2 * log_std)) + log_std).sum(-1).mean()
             loss = mse + 0.01 * nll
@@ -519,8 +537,11 @@ class PPO(Trainer):
         T = args.rollout or 128
         K, n = args.envs, self.n
         f = self.features
-        W = np.zeros((T, K * n, 3, f.side, f.side), np.float32)
-        V = np.zeros((T, K * n, f.vec_dim), np.float32)
+        X = [np.zeros((T, K * n, 3, f.side, f.side), np.float32), np.zeros((T, K * n, f.vec_dim), np.float32)]
+        if f.coarse:
+            from baselines.learned.features import VIEW_CHANNELS
+
+            X.append(np.zeros((T, K * n, VIEW_CHANNELS, f.coarse, f.coarse), np.float32))
         A = np.zeros((T, K * n, 2), np.float32)
         LP = np.zeros((T, K * n), np.float32)
         VAL = np.zeros((T + 1, K * n), np.float32)
@@ -530,15 +551,17 @@ class PPO(Trainer):
         returns = []
         self.model.eval()
         for t in range(T):
-            win, vec = self.tensors(self.obs)
+            inputs = self.tensors(self.obs)
             with torch.no_grad():
-                tw, tv = torch.from_numpy(win), torch.from_numpy(vec)
-                mean, log_std = self.model.actor(tw, tv)
+                tx = [torch.from_numpy(x) for x in inputs]
+                mean, log_std = self.model.actor(*tx)
                 dist = torch.distributions.Normal(mean, log_std.exp())
                 a = dist.sample()
-                VAL[t] = self.model.value(tw, tv).numpy()
+                VAL[t] = self.model.value(*tx).numpy()
                 LP[t] = dist.log_prob(a).sum(-1).numpy()
-            W[t], V[t], A[t] = win, vec, a.numpy()
+            for buf, x in zip(X, inputs):
+                buf[t] = x
+            A[t] = a.numpy()
             act = np.clip(a.numpy(), -1.0, 1.0)
             for k, env in enumerate(self.envs):
                 obs, rew, terms, truncs, _ = env.step({ag: act[k * n + i].astype(np.float32)
@@ -551,18 +574,17 @@ class PPO(Trainer):
                 if term or trunc:
                     NONTERM[t, k * n:(k + 1) * n] = 0.0
                     if trunc and not term:
-                        lw, lv = f(obs, self.agents)
+                        last_inputs = f(obs, self.agents)
                         with torch.no_grad():
-                            BOOT[t, k * n:(k + 1) * n] = self.model.value(torch.from_numpy(lw),
-                                                                          torch.from_numpy(lv)).numpy()
+                            BOOT[t, k * n:(k + 1) * n] = self.model.value(
+                                *(torch.from_numpy(x) for x in last_inputs)).numpy()
                     returns.append(self.ep_return[k])
                     self.episodes += 1
                     self._reset_env(k)
                 else:
                     self.obs[k] = obs
-        win, vec = self.tensors(self.obs)
         with torch.no_grad():
-            VAL[T] = self.model.value(torch.from_numpy(win), torch.from_numpy(vec)).numpy()
+            VAL[T] = self.model.value(*(torch.from_numpy(x) for x in self.tensors(self.obs))).numpy()
         # GAE
         adv = np.zeros((T, K * n), np.float32)
         last = np.zeros(K * n, np.float32)
@@ -573,7 +595,8 @@ class PPO(Trainer):
             adv[t] = last
         ret = adv + VAL[:T]
         N = T * K * n
-        bw, bv, ba = (torch.from_numpy(x.reshape(N, *x.shape[2:])) for x in (W, V, A))
+        bx = [torch.from_numpy(x.reshape(N, *x.shape[2:])) for x in X]
+        ba = torch.from_numpy(A.reshape(N, 2))
         blp, badv, bret = (torch.from_numpy(x.reshape(N)) for x in (LP, adv, ret))
         critic_only = self.iteration < self.warmup
         pls, vls = [], []
@@ -582,13 +605,13 @@ class PPO(Trainer):
             perm = torch.from_numpy(self.rng.permutation(N))
             for s in range(0, N, args.minibatch):
                 idx = perm[s:s + args.minibatch]
-                vpred = self.model.value(bw[idx], bv[idx])
+                vpred = self.model.value(*(x[idx] for x in bx))
                 vloss = ((vpred - bret[idx]) ** 2).mean()
                 if critic_only:
                     loss = args.vf_coef * vloss
                     pl = torch.zeros(())
                 else:
-                    mean, log_std = self.model.actor(bw[idx], bv[idx])
+                    mean, log_std = self.model.actor(*(x[idx] for x in bx))
                     dist = torch.distributions.Normal(mean, log_std.exp())
                     lp = dist.log_prob(ba[idx]).sum(-1)
                     ratio = torch.exp(lp - blp[idx])

@@ -114,6 +114,9 @@ def test_bad_input(tmp_path, capsys):
     _error(capsys, _args("ppo", tmp_path / "y", "--init", str(tmp_path / "w16" / "policy.pt"), window=24),
            "reads a egocentric window of 16 cells")
     _error(capsys, _args("imitation", tmp_path / "w16"), "already holds a run: pass --resume")
+    _error(capsys, _args("imitation", tmp_path / "w16", "--resume", "--coarse", "8"),
+           "has coarse=0; this run uses 8")
+    _error(capsys, _args("imitation", tmp_path / "z", "--coarse", "-1"), "--coarse must be 0")
     pt = tmp_path / "w16" / "policy.pt"
     with pytest.raises(ValueError, match="team of 3 robots; this env has 2"):
         LearnedPolicy(coverage_env.parallel_env(SCEN, n_robots=2, **TINY_ENV), checkpoint=pt)
@@ -143,6 +146,60 @@ def test_window_from_global_map_is_the_envs_egocentric_window():
         act = {a: rng.uniform(-1, 1, 2).astype(np.float32) for a in g.agents}
         og, *_ = g.step(act)
         oe, *_ = e.step(act)
+
+
+
+@pytest.mark.parametrize("algo", ["imitation", "ppo"])
+def test_short_run_with_the_whole_map_view(tmp_path, algo):
+    out = tmp_path / "run"
+    assert train.main(_args(algo, out, "--coarse", "8", steps=12)) == 0
+    ck = load_checkpoint(out / "checkpoint.pt")
+    assert ck["meta"]["coarse"] == 8
+    after = ck["model"]
+    assert all(torch.isfinite(v).all() for v in after.values())
+    torch.manual_seed(0)
+    before = build_model(ck["meta"]).state_dict()
+    view = [k for k in after if k.startswith("pi_trunk.view_")]
+    assert view and any(not torch.equal(before[k], after[k]) for k in view)
+    if algo == "imitation":  # the aggregated data set keeps the views and --resume reads them back
+        assert train.main(_args(algo, out, "--coarse", "8", "--resume", steps=24)) == 0
+        assert load_checkpoint(out / "checkpoint.pt")["labelled"] == 24 * 3
+        z = np.load(out / "buffer.npz")
+        assert z["view"].shape == (72, 4, 8, 8) and z["view"].dtype == np.uint8
+    env = coverage_env.parallel_env(SCEN, **TINY_ENV)
+    obs, _ = env.reset(seed=1)
+    act = LearnedPolicy(env, checkpoint=out / "policy.pt")(obs)
+    assert all(np.all(np.isfinite(a)) and np.all(np.abs(a) <= 1) for a in act.values())
+    with pytest.raises(ValueError, match="8 x 8 view of the whole map; obs_layout='egocentric' holds none"):
+        LearnedPolicy(coverage_env.parallel_env(SCEN, obs_layout="egocentric", window=16, **TINY_ENV),
+                      checkpoint=out / "policy.pt")
+
+
+def test_whole_map_view_pools_the_shared_map():
+    env = coverage_env.parallel_env(SCEN, **dict(TINY_ENV, map_params={"size": (4.0, 3.0), "n_obstacles": 1}))
+    obs, _ = env.reset(seed=2)
+    f = FeatureSpec(env, 16, coarse=8)
+    views = f.views(obs, env.possible_agents)
+    maps = np.asarray(obs[env.possible_agents[0]]["maps"], np.float64)
+    nx, ny = maps.shape[:2]
+    k = f.view_factor
+    assert k == -(-max(nx, ny) // 8) and nx > ny  # a 4 x 3 m map: padded on y
+    # a view cell is the mean over its k x k block, cells beyond the grid counting as wall
+    for (i, j) in [(0, 0), (3, 5), (7, 7), (2, (ny - 1) // k)]:
+        block = np.zeros((k, k, 3))
+        block[..., 1] = 1.0
+        part = maps[i * k:(i + 1) * k, j * k:(j + 1) * k]
+        block[:part.shape[0], :part.shape[1]] = part
+        np.testing.assert_allclose(views[0, :3, i, j], block.mean(axis=(0, 1)), atol=1e-6)
+    assert np.all(views[:, 1, :, -1] == 1.0) and np.all(views[:, 0, :, -1] == 0.0)  # all padding
+    assert np.array_equal(views[0, :3], views[1, :3])   # the shared part is the same for the team
+    for r, a in enumerate(env.possible_agents):        # channel 3: this robot's cell only
+        assert views[r, 3].sum() == 1.0
+        i, j = np.argwhere(views[r, 3])[0]
+        c = f._cell(obs[a]["pose"])
+        assert (i, j) == (c[0] // k, c[1] // k)
+    with pytest.raises(ValueError, match="view of the whole map; the 'egocentric' layout holds none"):
+        FeatureSpec(coverage_env.parallel_env(SCEN, obs_layout="egocentric", window=16, **TINY_ENV), 16, coarse=8)
 
 
 # Actions of the shipped checkpoints for the first observation of procedural_obstacles_coverage

@@ -9,7 +9,13 @@ One robot's input is
 * ``vector``: own position scaled to ``[-1, 1]`` over the grid, ``cos`` / ``sin`` of the
   yaw, ``agent_id``, and for each teammate its ``(dx, dy)`` in this robot's frame and in the
   world frame (over the grid's longest side ``L``), its distance over ``L`` and
-  ``cos`` / ``sin`` of its ``dyaw``.
+  ``cos`` / ``sin`` of its ``dyaw``;
+* ``view`` (only with ``coarse > 0``): the whole shared map in the world frame, padded to a
+  square (outside the grid entropy 0, occupancy 1) and average-pooled to
+  ``coarse x coarse`` cells, channels entropy / occupancy / robots' cells / this robot's
+  cell: ``(4, coarse, coarse)``.  It is what a local window cannot show on an exploration
+  task: where the unexplored floor is.  It needs the ``global`` layout (the egocentric
+  observation holds no whole map).
 
 From an egocentric env the window is the observation's ``maps``; from a global one it is cut
 here from the shared map exactly as the env cuts it (``crop_window``; a test holds them
@@ -23,7 +29,10 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["FeatureSpec", "crop_window", "vector_size"]
+__all__ = ["FeatureSpec", "crop_window", "vector_size", "VIEW_CHANNELS"]
+
+#: channels of the coarse whole-map view
+VIEW_CHANNELS = 4
 
 
 def vector_size(n: int) -> int:
@@ -58,9 +67,11 @@ class FeatureSpec:
         The window (cells) the network was trained on.
     pool : int
         Average-pooling factor applied to the window.
+    coarse : int
+        Side (cells) of the coarse whole-map view; 0 for none.
     """
 
-    def __init__(self, env, window: int, pool: int = 2) -> None:
+    def __init__(self, env, window: int, pool: int = 2, coarse: int = 0) -> None:
         s = env.scenario
         if s.obs_layout == "flat":
             raise ValueError("the learned policies read Dict observations: use obs_layout='egocentric' "
@@ -70,7 +81,14 @@ class FeatureSpec:
         if s.obs_layout == "egocentric" and int(s.window) != int(window):
             raise ValueError(f"the checkpoint reads a {window}-cell egocentric window; this env gives "
                              f"{s.window} (set window={window})")
+        coarse = int(coarse)
+        if coarse < 0:
+            raise ValueError(f"coarse must be 0 (no whole-map view) or positive, got {coarse}")
+        if coarse and s.obs_layout != "global":
+            raise ValueError(f"the checkpoint reads a {coarse} x {coarse} view of the whole map; the "
+                             f"{s.obs_layout!r} layout holds none (use obs_layout='global')")
         self.layout = s.obs_layout
+        self.coarse = coarse
         self.window, self.pool = int(window), int(pool)
         self.agents = list(env.possible_agents)
         self.n = len(self.agents)
@@ -84,6 +102,37 @@ class FeatureSpec:
         self.half = size / 2.0
         self.vec_dim = vector_size(self.n)
         self.side = self.window // self.pool
+        if coarse:
+            nx, ny = self.shape
+            self.view_factor = -(-max(nx, ny) // coarse)   # cells of the grid per view cell
+            if self.view_factor < 1 or coarse > max(nx, ny):
+                raise ValueError(f"coarse {coarse} is finer than the grid {self.shape}")
+
+    def view_base(self, maps: np.ndarray) -> np.ndarray:
+        """The team's shared part of the view: ``(3, coarse, coarse)`` pooled from ``maps``."""
+        c, f = self.coarse, self.view_factor
+        S = c * f
+        nx, ny = maps.shape[:2]
+        pad = np.zeros((S, S, 3), np.float32)
+        pad[..., 1] = 1.0
+        pad[:nx, :ny] = maps
+        x = pad.reshape(c, f, c, f, 3).mean(axis=(1, 3))
+        return np.ascontiguousarray(x.transpose(2, 0, 1), dtype=np.float32)
+
+    def views(self, observations: dict, agents) -> np.ndarray:
+        """``(len(agents), 4, coarse, coarse)`` whole-map views (the shared map is pooled once)."""
+        c = self.coarse
+        out = np.zeros((len(agents), VIEW_CHANNELS, c, c), np.float32)
+        out[:, :3] = self.view_base(np.asarray(observations[agents[0]]["maps"]))
+        for k, a in enumerate(agents):
+            i, j = self._cell(observations[a]["pose"]) // self.view_factor
+            out[k, 3, i, j] = 1.0
+        return out
+
+    def _cell(self, pose) -> np.ndarray:
+        pose = np.asarray(pose, np.float32)
+        c = np.asarray(self.grid.world_to_cell(pose[0], pose[1])).reshape(2)
+        return np.clip(c, 0, np.array(self.shape) - 1).astype(int)
 
     def _pool(self, win: np.ndarray) -> np.ndarray:
         p, s = self.pool, self.side
@@ -99,9 +148,7 @@ class FeatureSpec:
             return out
         maps = np.asarray(observations[agents[0]]["maps"])
         for k, a in enumerate(agents):
-            pose = np.asarray(observations[a]["pose"], np.float32)
-            c = np.asarray(self.grid.world_to_cell(pose[0], pose[1])).reshape(2)
-            c = np.clip(c, 0, np.array(self.shape) - 1)
+            c = self._cell(observations[a]["pose"])
             out[k] = self._pool(crop_window(maps, int(c[0]), int(c[1]), self.window))
         return out
 
@@ -123,6 +170,11 @@ class FeatureSpec:
             out[k] = np.concatenate([np.ravel(x) for x in v]).astype(np.float32)
         return out
 
-    def __call__(self, observations: dict, agents=None):
+    def __call__(self, observations: dict, agents=None) -> tuple:
+        """The network's inputs for ``agents``: ``(windows, vectors)``, and the views with
+        ``coarse > 0``."""
         agents = self.team if agents is None else list(agents)
-        return self.windows(observations, agents), self.vectors(observations, agents)
+        out = (self.windows(observations, agents), self.vectors(observations, agents))
+        if self.coarse:
+            out += (self.views(observations, agents),)
+        return out

@@ -68,12 +68,16 @@ def check_compatible(meta: dict, env, source: str = "checkpoint") -> None:
     if s.obs_layout == "egocentric" and int(s.window) != int(meta["window"]):
         raise ValueError(f"{source} was trained on a {meta['window']}-cell egocentric window; "
                          f"this env's window is {s.window}")
+    if int(meta.get("coarse", 0)) and s.obs_layout != "global":
+        raise ValueError(f"{source} reads a {meta['coarse']} x {meta['coarse']} view of the whole map; "
+                         f"obs_layout={s.obs_layout!r} holds none (use 'global')")
 
 
 def build_model(meta: dict):
     from .model import ActorCritic
 
-    return ActorCritic(int(meta["window"]) // int(meta["pool"]), int(meta["vec_dim"]), int(meta["hidden"]))
+    return ActorCritic(int(meta["window"]) // int(meta["pool"]), int(meta["vec_dim"]), int(meta["hidden"]),
+                       coarse=int(meta.get("coarse", 0)))
 
 
 class LearnedPolicy:
@@ -104,7 +108,8 @@ class LearnedPolicy:
         self.meta = dict(ck["meta"])
         check_compatible(self.meta, env, source=f"checkpoint {path.name}")
         self.path = path
-        self.features = FeatureSpec(env, int(self.meta["window"]), int(self.meta["pool"]))
+        self.features = FeatureSpec(env, int(self.meta["window"]), int(self.meta["pool"]),
+                                    int(self.meta.get("coarse", 0)))
         self.model = build_model(self.meta)
         self.model.load_state_dict(ck["model"])
         self.model.eval()
@@ -116,10 +121,10 @@ class LearnedPolicy:
     def act(self, observations: dict, agents=None) -> np.ndarray:
         """``(len(agents), 2)`` float32 actions (the mean) for ``agents`` (the team by default)."""
         agents = self.team if agents is None else list(agents)
-        win, vec = self.features(observations, agents)
+        inputs = self.features(observations, agents)
         torch = self.torch
         with torch.no_grad():
-            mean, _ = self.model.actor(torch.from_numpy(win), torch.from_numpy(vec))
+            mean, _ = self.model.actor(*(torch.from_numpy(x) for x in inputs))
         return mean.numpy().astype(np.float32)
 
     def __call__(self, observations: dict) -> dict:
