@@ -294,6 +294,9 @@ def _validate(args, parser) -> tuple[list[str], list[str], list[int], Path]:
         seeds = parse_seeds(args.seeds)
     except ValueError as e:
         parser.error(str(e))
+    problems = _unavailable(scenarios, policies)
+    if problems:
+        parser.error("; ".join(problems))
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         parser.error(f"--out {str(out)!r} exists and is not a folder")
@@ -312,6 +315,25 @@ def _validate(args, parser) -> tuple[list[str], list[str], list[int], Path]:
     if problem:
         parser.error(f"--out {str(out)!r}: {problem}")
     return scenarios, policies, seeds, out
+
+
+def _unavailable(scenarios, policies) -> list[str]:
+    """``policy on scenario: why`` for every pair a policy says it cannot run (a learned
+    policy with no checkpoint shipped for the scenario's task, or without torch)."""
+    from coverage_env.tasks import get_scenario
+
+    from . import POLICIES
+
+    out = []
+    for po in policies:
+        check = getattr(POLICIES[po], "unavailable", None)
+        if check is None:
+            continue
+        for sc in scenarios:
+            why = check(get_scenario(sc))
+            if why:
+                out.append(f"{po} on {sc}: {why}")
+    return out
 
 
 def _unwritable(out: Path) -> str | None:

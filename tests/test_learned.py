@@ -244,3 +244,42 @@ def test_registry_names():
     names = baselines.policy_names()
     assert {"learned", "imitation", "ppo"} <= set(names)
     assert baselines.POLICIES["imitation"] is ImitationPolicy and baselines.POLICIES["ppo"] is PPOPolicy
+
+
+@pytest.mark.parametrize("name", ["learned", "imitation", "ppo"])
+@pytest.mark.parametrize("scen", ["procedural_obstacles_coverage", "procedural_office_exploration"])
+def test_each_task_loads_its_own_shipped_checkpoint_or_says_none(name, scen):
+    from baselines.learned.policy import BEST
+
+    env = coverage_env.parallel_env(scen, map_split="test")
+    task = env.scenario.task
+    algo = BEST[task] if name == "learned" else name
+    path = shipped_checkpoint(algo, task)
+    assert path.name == (f"{algo}.pt" if task == "coverage" else f"{algo}_exploration.pt")
+    if not path.is_file():
+        with pytest.raises(FileNotFoundError, match=f"no {algo} checkpoint is shipped for {task} tasks"):
+            baselines.make_policy(name, env)
+        return
+    pol = baselines.make_policy(name, env)
+    assert pol.path == path and pol.meta["scenario"] == scen
+    obs, _ = env.reset(seed=0)
+    act = pol(obs)
+    assert sorted(act) == env.possible_agents and all(np.all(np.abs(a) <= 1) for a in act.values())
+    with pytest.raises(ValueError, match="unknown task 'surface'"):
+        shipped_checkpoint(algo, "surface")
+
+
+def test_evaluate_refuses_a_learned_policy_it_cannot_load_before_any_episode(tmp_path, capsys):
+    from baselines import evaluate
+
+    bad = [(n, s) for n in ("imitation", "ppo") for s in ("procedural_obstacles_coverage",
+                                                           "procedural_office_exploration", "office_coverage")
+           if baselines.POLICIES[n].unavailable(coverage_env.tasks.get_scenario(s))]
+    assert ("imitation", "office_coverage") in bad  # a team of 4: the shipped network is for 3
+    for name, scen in bad:
+        with pytest.raises(SystemExit) as e:
+            evaluate.main(["--scenarios", scen, "--policies", f"random,{name}", "--seeds", "0",
+                           "--out", str(tmp_path / "out"), "--no-progress"])
+        assert e.value.code == 2
+        assert f"{name} on {scen}: " in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()

@@ -5,7 +5,13 @@ The network is shared by the team: each robot's action is the Gaussian's mean fo
 inputs (:mod:`baselines.learned.features`), so the policy is deterministic and decentralised.
 It runs on an env of the checkpoint's team size in the ``egocentric`` layout with the
 checkpoint's window, or in the ``global`` layout (the window is cut from the shared map the
-way the env cuts it); anything else is a ``ValueError`` naming the mismatch.
+way the env cuts it; a checkpoint with the whole-map view runs in the ``global`` layout
+only); anything else is a ``ValueError`` naming the mismatch.
+
+Without ``checkpoint=`` a policy loads the one shipped for the env's task: coverage tasks
+``checkpoints/{algo}.pt`` (trained on ``procedural_obstacles_coverage``), exploration tasks
+``checkpoints/{algo}_exploration.pt`` (trained on ``procedural_office_exploration``) where
+one is shipped; where none is, a ``FileNotFoundError`` says so.
 """
 
 from __future__ import annotations
@@ -21,8 +27,10 @@ __all__ = ["LearnedPolicy", "ImitationPolicy", "PPOPolicy", "BestLearnedPolicy",
            "shipped_checkpoint", "load_checkpoint", "check_compatible", "require_torch", "BEST"]
 
 CHECKPOINT_DIR = Path(__file__).resolve().parent / "checkpoints"
-#: the shipped checkpoint ``learned`` loads (the better of the two on the test maps)
-BEST = "imitation"
+#: the algorithm whose shipped checkpoint ``learned`` loads, per task (the better on the test maps)
+BEST = {"coverage": "imitation", "exploration": "imitation"}
+#: what a shipped checkpoint's file name adds to the algorithm's, per task
+TASK_SUFFIX = {"coverage": "", "exploration": "_exploration"}
 FORMAT = 1
 
 
@@ -35,9 +43,12 @@ def require_torch():
     return torch
 
 
-def shipped_checkpoint(algo: str) -> Path:
-    """Path of the shipped checkpoint for ``algo`` (``imitation`` or ``ppo``)."""
-    return CHECKPOINT_DIR / f"{algo}.pt"
+def shipped_checkpoint(algo: str, task: str = "coverage") -> Path:
+    """Path of the shipped checkpoint for ``algo`` (``imitation`` or ``ppo``) on ``task``
+    (``coverage`` or ``exploration``); it may not exist (nothing shipped for that pair)."""
+    if task not in TASK_SUFFIX:
+        raise ValueError(f"unknown task {task!r}; known: {', '.join(TASK_SUFFIX)}")
+    return CHECKPOINT_DIR / f"{algo}{TASK_SUFFIX[task]}.pt"
 
 
 def load_checkpoint(path) -> dict:
@@ -88,7 +99,7 @@ class LearnedPolicy:
     env : CoverageParallelEnv (or its static description)
     checkpoint : path, optional
         A checkpoint written by ``python -m baselines.train`` (``policy.pt`` or a training
-        ``checkpoint.pt``); the shipped one for :attr:`algo` by default.
+        ``checkpoint.pt``); by default the one shipped for :attr:`algo` and the env's task.
     threads : int or None
         ``torch.set_num_threads`` for the process (1 by default: the network is small, and
         on a loaded 2-core host two threads made a call 59 ms against 7.6 ms); ``None``
@@ -96,14 +107,22 @@ class LearnedPolicy:
     """
 
     name = "learned"
-    algo = BEST
+    algo = "imitation"
 
     def __init__(self, env, *, checkpoint=None, threads: int | None = 1, **_ignored) -> None:
         torch = require_torch()
         if threads is not None:
             torch.set_num_threads(int(threads))
         self.torch = torch
-        path = Path(checkpoint) if checkpoint is not None else shipped_checkpoint(self.algo)
+        if checkpoint is None:
+            task = getattr(env.scenario, "task", "coverage")
+            algo = self.algo_for(task)
+            path = shipped_checkpoint(algo, task)
+            if not path.is_file():
+                raise FileNotFoundError(f"no {algo} checkpoint is shipped for {task} tasks ({path.name}); "
+                                        "pass checkpoint=PATH (a policy.pt that python -m baselines.train wrote)")
+        else:
+            path = Path(checkpoint)
         ck = load_checkpoint(path)
         self.meta = dict(ck["meta"])
         check_compatible(self.meta, env, source=f"checkpoint {path.name}")
@@ -114,6 +133,33 @@ class LearnedPolicy:
         self.model.load_state_dict(ck["model"])
         self.model.eval()
         self.team = self.features.team
+
+    @classmethod
+    def algo_for(cls, task: str) -> str:
+        """The algorithm whose shipped checkpoint this policy loads on ``task``."""
+        return cls.algo
+
+    @classmethod
+    def unavailable(cls, scenario) -> str | None:
+        """Why this policy cannot run ``scenario`` with its shipped checkpoint (torch
+        missing, none shipped for its task), or ``None``: what ``baselines.evaluate`` checks
+        before the first episode."""
+        try:
+            require_torch()
+        except ImportError as e:
+            return str(e)
+        task = getattr(scenario, "task", "coverage")
+        path = shipped_checkpoint(cls.algo_for(task), task)
+        if not path.is_file():
+            return f"no {cls.algo_for(task)} checkpoint is shipped for {task} tasks ({path.name})"
+        from types import SimpleNamespace
+
+        probe = SimpleNamespace(scenario=scenario, possible_agents=range(int(scenario.n_robots)))
+        try:
+            check_compatible(load_checkpoint(path)["meta"], probe, source=f"checkpoint {path.name}")
+        except ValueError as e:
+            return str(e)
+        return None
 
     def reset(self, seed: int | None = None) -> None:
         """Nothing to reset (the policy is memoryless and deterministic)."""
@@ -141,11 +187,14 @@ class LearnedPolicy:
 
 
 class BestLearnedPolicy(LearnedPolicy):
-    """The better of the two trained policies on the held-out maps (``BEST``); see
-    :class:`LearnedPolicy`."""
+    """The better of the two trained policies on the held-out maps of the env's task
+    (``BEST``); see :class:`LearnedPolicy`."""
 
     name = "learned"
-    algo = BEST
+
+    @classmethod
+    def algo_for(cls, task: str) -> str:
+        return BEST.get(task, BEST["coverage"])
 
 
 class ImitationPolicy(LearnedPolicy):
