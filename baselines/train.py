@@ -221,6 +221,7 @@ class Trainer:
         resume = load_checkpoint(self.out / "checkpoint.pt") if args.resume else None
         if resume is not None:
             saved = resume["settings"]
+            saved = {"coarse": 0, **saved}  # runs from before the whole-map view had none
             diff = {k: (saved.get(k), settings[k]) for k in _FIXED if saved.get(k) != settings[k]}
             _check_meta(resume["meta"], settings, self.n, f"checkpoint {self.out / 'checkpoint.pt'}")
             if diff:

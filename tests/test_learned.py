@@ -283,3 +283,14 @@ def test_evaluate_refuses_a_learned_policy_it_cannot_load_before_any_episode(tmp
         assert e.value.code == 2
         assert f"{name} on {scen}: " in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+def test_resume_reads_a_run_from_before_the_whole_map_view(tmp_path):
+    out = tmp_path / "run"
+    assert train.main(_args("imitation", out, steps=12)) == 0
+    ck = torch.load(out / "checkpoint.pt", weights_only=False)
+    del ck["settings"]["coarse"]  # what checkpoints written before --coarse existed hold
+    assert "coarse" not in ck["meta"]
+    torch.save(ck, out / "checkpoint.pt")
+    assert train.main(_args("imitation", out, "--resume", steps=24)) == 0
+    assert load_checkpoint(out / "checkpoint.pt")["counters"]["env_steps"] == 24
