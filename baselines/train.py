@@ -18,7 +18,9 @@ Written to ``DIR``:
   ``episodes``, ``return_mean`` / ``return_std`` over the episodes the learner drove that ended
   in the iteration (empty if none), ``ref_return_mean`` (imitation: episodes the reference
   drove), ``beta`` (imitation: the chance an episode is driven by the reference), ``loss``,
-  ``value_loss`` (PPO), ``entropy`` (the Gaussian's, nats), ``wall_s``, ``steps_per_s``;
+  ``value_loss`` (PPO), ``entropy`` (the Gaussian's, nats), ``wall_s``, ``steps_per_s``,
+  ``explored_mean`` (the explored fraction at the end of the learner's episodes: on
+  exploration tasks the return saturates early, this does not);
 * ``curve.png``: the return against env steps (mean, with a band of one standard deviation);
 * ``checkpoint.pt``: weights, optimiser, counters, random states and the settings, after every
   iteration (``buffer.npz`` beside it: the imitation's aggregated data set, every
@@ -75,7 +77,8 @@ __all__ = ["main", "build_parser", "CURVE_COLUMNS"]
 
 ALGOS = ("imitation", "ppo")
 CURVE_COLUMNS = ["iteration", "env_steps", "labelled_states", "episodes", "return_mean", "return_std",
-                 "ref_return_mean", "beta", "loss", "value_loss", "entropy", "wall_s", "steps_per_s"]
+                 "ref_return_mean", "beta", "loss", "value_loss", "entropy", "wall_s", "steps_per_s",
+                 "explored_mean"]
 #: settings a checkpoint must share with the run that resumes it
 _FIXED = ("algo", "scenario", "window", "pool", "hidden", "coarse", "envs", "seed", "max_cycles", "map_params")
 LOG2PIE = 0.5 * math.log(2 * math.pi * math.e)
@@ -328,11 +331,15 @@ class Trainer:
     def append_row(self, row: dict) -> None:
         path = self.out / "curve.csv"
         new = not path.is_file()
+        columns = CURVE_COLUMNS
+        if not new:  # a resumed run keeps its file's columns (older runs had fewer)
+            with open(path, newline="") as f:
+                columns = next(csv.reader(f), None) or CURVE_COLUMNS
         with open(path, "a", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=CURVE_COLUMNS)
+            w = csv.DictWriter(f, fieldnames=columns, extrasaction="ignore")
             if new:
                 w.writeheader()
-            w.writerow({k: ("" if row.get(k) is None else row[k]) for k in CURVE_COLUMNS})
+            w.writerow({k: ("" if row.get(k) is None else row[k]) for k in columns})
 
     def run(self) -> dict:
         from tqdm import tqdm
@@ -361,7 +368,8 @@ class Trainer:
             row.update(iteration=self.iteration, env_steps=self.env_steps, episodes=self.episodes,
                        wall_s=round(self.wall, 2),
                        steps_per_s=round((self.env_steps - steps0) / max(time.perf_counter() - t0, 1e-9), 2))
-            for key in ("return_mean", "return_std", "ref_return_mean", "loss", "value_loss", "entropy", "beta"):
+            for key in ("return_mean", "return_std", "ref_return_mean", "loss", "value_loss", "entropy", "beta",
+                        "explored_mean"):
                 if row.get(key) is not None:
                     if not math.isfinite(float(row[key])):
                         raise FloatingPointError(f"{key} is {row[key]} at iteration {self.iteration}")
@@ -386,7 +394,8 @@ class Trainer:
         self.save(final=True)
         self.save_buffer()
         self.write_record(row)
-        plot_curve(self.out / "curve.csv", self.out / "curve.png", title=f"{args.algo} on {self.settings['scenario']}")
+        plot_curve(self.out / "curve.csv", self.out / "curve.png", title=f"{args.algo} on {self.settings['scenario']}",
+                   explored=self.envs[0].scenario.task == "exploration")
         print(f"wrote {self.out / 'curve.csv'}, {self.out / 'curve.png'}, {self.out / 'checkpoint.pt'}, "
               f"{self.out / 'policy.pt'}, {self.out / 'policy.json'}")
         return row
@@ -478,7 +487,7 @@ class Imitation(Trainer):
         args = self.args
         T = args.rollout or 50
         n = self.n
-        stu_returns, ref_returns = [], []
+        stu_returns, ref_returns, explored = [], [], []
         beta = self.beta()
         for _ in range(T):
             labels = [np.stack([np.asarray(self.refs[k](self.obs[k])[a], np.float32) for a in self.agents])
@@ -490,12 +499,15 @@ class Imitation(Trainer):
             mean = mean.numpy()
             for k, env in enumerate(self.envs):
                 acts = labels[k] if self.driver[k] else np.clip(mean[k * n:(k + 1) * n], -1, 1)
-                obs, rew, terms, truncs, _ = env.step({a: acts[i].astype(np.float32) for i, a in enumerate(self.agents)})
+                obs, rew, terms, truncs, infos = env.step({a: acts[i].astype(np.float32)
+                                                           for i, a in enumerate(self.agents)})
                 self.env_steps += 1
                 self.ep_return[k] += float(rew[self.agents[0]])
                 self.obs[k] = obs
                 if any(terms.values()) or any(truncs.values()) or not env.agents:
                     (ref_returns if self.driver[k] else stu_returns).append(self.ep_return[k])
+                    if not self.driver[k]:
+                        explored.append(_explored(infos, self.agents))
                     self.episodes += 1
                     self._reset_env(k)
         # updates on the aggregated data
@@ -521,7 +533,8 @@ class Imitation(Trainer):
         return {"labelled_states": self.labelled, "beta": beta, "loss": float(np.mean(losses)), "entropy": ent,
                 "return_mean": float(np.mean(stu_returns)) if stu_returns else None,
                 "return_std": float(np.std(stu_returns)) if stu_returns else None,
-                "ref_return_mean": float(np.mean(ref_returns)) if ref_returns else None}
+                "ref_return_mean": float(np.mean(ref_returns)) if ref_returns else None,
+                "explored_mean": _finite_mean(explored)}
 
 
 class PPO(Trainer):
@@ -549,7 +562,7 @@ class PPO(Trainer):
         R = np.zeros((T, K * n), np.float32)
         NONTERM = np.ones((T, K * n), np.float32)   # 0 where the episode ended at this step
         BOOT = np.zeros((T, K * n), np.float32)     # value of the last obs at a truncation
-        returns = []
+        returns, explored = [], []
         self.model.eval()
         for t in range(T):
             inputs = self.tensors(self.obs)
@@ -565,8 +578,8 @@ class PPO(Trainer):
             A[t] = a.numpy()
             act = np.clip(a.numpy(), -1.0, 1.0)
             for k, env in enumerate(self.envs):
-                obs, rew, terms, truncs, _ = env.step({ag: act[k * n + i].astype(np.float32)
-                                                      for i, ag in enumerate(self.agents)})
+                obs, rew, terms, truncs, infos = env.step({ag: act[k * n + i].astype(np.float32)
+                                                           for i, ag in enumerate(self.agents)})
                 self.env_steps += 1
                 r = float(rew[self.agents[0]])
                 self.ep_return[k] += r
@@ -580,6 +593,7 @@ class PPO(Trainer):
                             BOOT[t, k * n:(k + 1) * n] = self.model.value(
                                 *(torch.from_numpy(x) for x in last_inputs)).numpy()
                     returns.append(self.ep_return[k])
+                    explored.append(_explored(infos, self.agents))
                     self.episodes += 1
                     self._reset_env(k)
                 else:
@@ -630,12 +644,26 @@ class PPO(Trainer):
         ent = float((LOG2PIE + self.model.log_std.detach()).sum())
         return {"loss": float(np.mean(pls)), "value_loss": float(np.mean(vls)), "entropy": ent,
                 "return_mean": float(np.mean(returns)) if returns else None,
-                "return_std": float(np.std(returns)) if returns else None}
+                "return_std": float(np.std(returns)) if returns else None,
+                "explored_mean": _finite_mean(explored)}
 
 
-def plot_curve(csv_path, png_path, title: str = "") -> bool:
-    """The return against env steps from ``curve.csv`` (mean and a one-std band); False if
-    matplotlib is missing or nothing ended yet."""
+def _finite_mean(values) -> float | None:
+    vals = [v for v in values if math.isfinite(v)]
+    return float(np.mean(vals)) if vals else None
+
+
+def _explored(infos: dict, agents) -> float:
+    """The explored fraction an episode ended at (any robot's info: the team's value)."""
+    for a in agents:
+        if a in infos and "explored_fraction" in infos[a]:
+            return float(infos[a]["explored_fraction"])
+    return math.nan
+
+
+def plot_curve(csv_path, png_path, title: str = "", explored: bool = False) -> bool:
+    """The return against env steps from ``curve.csv`` (mean and a one-std band), and with
+    ``explored`` a second panel of ``explored_mean``; False if matplotlib is missing."""
     try:
         import matplotlib
 
@@ -649,7 +677,18 @@ def plot_curve(csv_path, png_path, title: str = "") -> bool:
            if r["return_mean"] not in ("", None)]
     ref = [(float(r["env_steps"]), float(r["ref_return_mean"])) for r in rows
            if r.get("ref_return_mean") not in ("", None)]
-    fig, ax = plt.subplots(figsize=(6, 3.6), dpi=110)
+    ex = [(float(r["env_steps"]), float(r["explored_mean"])) for r in rows
+          if r.get("explored_mean") not in ("", None)] if explored else []
+    if ex:
+        fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10, 3.6), dpi=110)
+        x, y = map(np.array, zip(*ex))
+        ax2.plot(x, y, ".-", ms=3, lw=0.8)
+        ax2.set_xlabel("env steps (train maps)")
+        ax2.set_ylabel("explored at the episode's end")
+        ax2.set_title("learner's episodes")
+        ax2.grid(alpha=0.3)
+    else:
+        fig, ax = plt.subplots(figsize=(6, 3.6), dpi=110)
     if pts:
         x, y, s = map(np.array, zip(*pts))
         ax.plot(x, y, label="learner's episodes")

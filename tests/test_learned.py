@@ -292,5 +292,11 @@ def test_resume_reads_a_run_from_before_the_whole_map_view(tmp_path):
     del ck["settings"]["coarse"]  # what checkpoints written before --coarse existed hold
     assert "coarse" not in ck["meta"]
     torch.save(ck, out / "checkpoint.pt")
+    curve = out / "curve.csv"  # and its curve had no explored_mean column
+    old = [r.split(",")[:-1] for r in curve.read_text().splitlines()]
+    curve.write_text("\n".join(",".join(r) for r in old) + "\n")
     assert train.main(_args("imitation", out, "--resume", steps=24)) == 0
     assert load_checkpoint(out / "checkpoint.pt")["counters"]["env_steps"] == 24
+    rows = [r.split(",") for r in curve.read_text().splitlines()]
+    assert rows[0] == train.CURVE_COLUMNS[:-1] and all(len(r) == len(rows[0]) for r in rows)
+    assert [int(r[1]) for r in rows[1:]] == [12, 24]
