@@ -80,7 +80,7 @@ CURVE_COLUMNS = ["iteration", "env_steps", "labelled_states", "episodes", "retur
                  "ref_return_mean", "beta", "loss", "value_loss", "entropy", "wall_s", "steps_per_s",
                  "explored_mean"]
 #: settings a checkpoint must share with the run that resumes it
-_FIXED = ("algo", "scenario", "window", "pool", "hidden", "coarse", "envs", "seed", "max_cycles", "map_params")
+_FIXED = ("algo", "scenario", "window", "pool", "hidden", "coarse", "action", "envs", "seed", "max_cycles", "map_params")
 LOG2PIE = 0.5 * math.log(2 * math.pi * math.e)
 
 
@@ -96,6 +96,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--window", type=int, default=64)
     p.add_argument("--pool", type=int, default=2)
     p.add_argument("--hidden", type=int, default=128)
+    p.add_argument("--action", default="drive", choices=("drive", "intent"),
+                   help="what the network outputs: the env's action (drive) or the world velocity to "
+                        "track (intent: the reference's, turned into the action by its turn-then-drive)")
     p.add_argument("--coarse", type=int, default=0,
                    help="side of a coarse whole-map view beside the window (0: none; the envs then "
                         "run in the global layout)")
@@ -134,7 +137,7 @@ def _settings(args) -> dict:
     if mp is not None and not isinstance(mp, dict):
         raise ValueError(f"--map-params must be a JSON object, got {args.map_params!r}")
     return {"algo": args.algo, "scenario": args.scenario, "window": int(args.window), "pool": int(args.pool),
-            "hidden": int(args.hidden), "coarse": int(args.coarse), "envs": int(args.envs), "seed": int(args.seed),
+            "hidden": int(args.hidden), "coarse": int(args.coarse), "action": args.action, "envs": int(args.envs), "seed": int(args.seed),
             "max_cycles": args.max_cycles, "map_params": mp}
 
 
@@ -179,6 +182,8 @@ def _check_meta(meta: dict, settings: dict, n_agents: int, what: str) -> None:
         raise ValueError(f"{what} has hidden={meta['hidden']}; this run uses {settings['hidden']}")
     if int(meta.get("coarse", 0)) != settings["coarse"]:
         raise ValueError(f"{what} has coarse={meta.get('coarse', 0)}; this run uses {settings['coarse']}")
+    if meta.get("action", "drive") != settings["action"]:
+        raise ValueError(f"{what} outputs {meta.get('action', 'drive')!r}; this run uses --action {settings['action']}")
 
 
 def hardware() -> dict:
@@ -224,7 +229,7 @@ class Trainer:
         resume = load_checkpoint(self.out / "checkpoint.pt") if args.resume else None
         if resume is not None:
             saved = resume["settings"]
-            saved = {"coarse": 0, **saved}  # runs from before the whole-map view had none
+            saved = {"coarse": 0, "action": "drive", **saved}  # runs from before these options
             diff = {k: (saved.get(k), settings[k]) for k in _FIXED if saved.get(k) != settings[k]}
             _check_meta(resume["meta"], settings, self.n, f"checkpoint {self.out / 'checkpoint.pt'}")
             if diff:
@@ -242,6 +247,9 @@ class Trainer:
                      "pool": settings["pool"], "vec_dim": self.features.vec_dim, "hidden": settings["hidden"]}
         if settings["coarse"]:  # only then, so a checkpoint without the view reads as before
             self.meta["coarse"] = settings["coarse"]
+        self.meta["action"] = settings["action"]
+        lin = np.broadcast_to(np.asarray(probe.max_linear, float), (self.n,))
+        self._max_linear, self._max_angular = lin, np.broadcast_to(np.asarray(probe.max_angular, float), (self.n,))
         torch.manual_seed(settings["seed"])
         self.rng = np.random.default_rng([settings["seed"], 7])
         self.model = build_model(self.meta)
@@ -298,6 +306,17 @@ class Trainer:
 
     def extra_state(self) -> dict:
         return {}
+
+    def env_actions(self, k: int, out: np.ndarray) -> np.ndarray:
+        """The env's actions ``(n, 2)`` for env ``k`` from the network's outputs ``out``
+        (clipped to ``[-1, 1]``; intents go through turn-then-drive from the observed headings)."""
+        out = np.clip(out, -1.0, 1.0)
+        if self.settings["action"] == "intent":
+            from baselines.learned.policy import drive_intents
+
+            yaws = [float(self.obs[k][a]["pose"][2]) for a in self.agents]
+            out = drive_intents(out, yaws, self._max_linear, self._max_angular)
+        return out.astype(np.float32)
 
     def tensors(self, obs_list) -> tuple:
         """Stacked inputs (windows, vectors[, views]) of every robot of every env in
@@ -490,15 +509,20 @@ class Imitation(Trainer):
         stu_returns, ref_returns, explored = [], [], []
         beta = self.beta()
         for _ in range(T):
-            labels = [np.stack([np.asarray(self.refs[k](self.obs[k])[a], np.float32) for a in self.agents])
-                      for k in range(args.envs)]
+            labels, targets = [], []
+            for k in range(args.envs):
+                act = self.refs[k](self.obs[k])
+                labels.append(np.stack([np.asarray(act[a], np.float32) for a in self.agents]))
+                # what the student learns: the reference's action, or the intent behind it
+                targets.append(labels[-1] if self.settings["action"] == "drive" else
+                               (self.refs[k].intent / self._max_linear[:, None]).astype(np.float32))
             inputs = self.tensors(self.obs)
-            self.add(inputs, np.concatenate(labels))
+            self.add(inputs, np.concatenate(targets))
             with torch.no_grad():
                 mean, _ = self.model.actor(*(torch.from_numpy(x) for x in inputs))
             mean = mean.numpy()
             for k, env in enumerate(self.envs):
-                acts = labels[k] if self.driver[k] else np.clip(mean[k * n:(k + 1) * n], -1, 1)
+                acts = labels[k] if self.driver[k] else self.env_actions(k, mean[k * n:(k + 1) * n])
                 obs, rew, terms, truncs, infos = env.step({a: acts[i].astype(np.float32)
                                                            for i, a in enumerate(self.agents)})
                 self.env_steps += 1
@@ -576,10 +600,10 @@ class PPO(Trainer):
             for buf, x in zip(X, inputs):
                 buf[t] = x
             A[t] = a.numpy()
-            act = np.clip(a.numpy(), -1.0, 1.0)
+            raw = a.numpy()
             for k, env in enumerate(self.envs):
-                obs, rew, terms, truncs, infos = env.step({ag: act[k * n + i].astype(np.float32)
-                                                           for i, ag in enumerate(self.agents)})
+                act = self.env_actions(k, raw[k * n:(k + 1) * n])
+                obs, rew, terms, truncs, infos = env.step({ag: act[i] for i, ag in enumerate(self.agents)})
                 self.env_steps += 1
                 r = float(rew[self.agents[0]])
                 self.ep_return[k] += r

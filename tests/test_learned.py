@@ -300,3 +300,49 @@ def test_resume_reads_a_run_from_before_the_whole_map_view(tmp_path):
     rows = [r.split(",") for r in curve.read_text().splitlines()]
     assert rows[0] == train.CURVE_COLUMNS[:-1] and all(len(r) == len(rows[0]) for r in rows)
     assert [int(r[1]) for r in rows[1:]] == [12, 24]
+
+
+def test_the_reference_intent_is_what_its_command_tracks():
+    from baselines.learned.policy import drive_intents
+    from coverage_env.policies import GeodesicLloydPolicy
+
+    env = coverage_env.parallel_env(SCEN, **dict(TINY_ENV, max_cycles=30))
+    obs, _ = env.reset(seed=4)
+    ref = GeodesicLloydPolicy(env)
+    ref.reset()
+    lin, ang = np.asarray(env.max_linear, float), np.asarray(env.max_angular, float)
+    moving = 0
+    for _ in range(25):
+        act = ref(obs)
+        yaws = [float(obs[a]["pose"][2]) for a in env.agents]
+        got = drive_intents(ref.intent / lin[:, None], yaws, lin, ang)
+        want = np.array([act[a] for a in env.agents])
+        np.testing.assert_allclose(got[:, 1], want[:, 1], atol=1e-5)   # the turn: always the same
+        same_fwd = np.isclose(got[:, 0], want[:, 0], atol=1e-5)
+        assert np.all(same_fwd | (want[:, 0] == 0.0))  # or a guard stopped the forward drive
+        moving += int(np.sum(np.abs(want[:, 0]) > 0.05))
+        obs, *_ = env.step(act)
+    assert moving > 10
+
+
+def test_short_run_learning_the_intent(tmp_path, capsys):
+    from baselines.learned.policy import drive_intents
+
+    out = tmp_path / "run"
+    assert train.main(_args("imitation", out, "--action", "intent", steps=12)) == 0
+    ck = load_checkpoint(out / "policy.pt")
+    assert ck["meta"]["action"] == "intent"
+    assert all(torch.isfinite(v).all() for v in ck["model"].values())
+    z = np.load(out / "buffer.npz")
+    assert np.all(np.linalg.norm(z["act"], axis=1) <= 1.0 + 1e-5)   # intents within the top speed
+    env = coverage_env.parallel_env(SCEN, **TINY_ENV)
+    obs, _ = env.reset(seed=1)
+    pol = LearnedPolicy(env, checkpoint=out / "policy.pt")
+    raw = pol.act(obs)
+    yaws = [float(obs[a]["pose"][2]) for a in env.possible_agents]
+    want = drive_intents(raw, yaws, env.max_linear, env.max_angular)
+    act = pol(obs)
+    np.testing.assert_allclose(np.array([act[a] for a in env.possible_agents]), want, atol=1e-6)
+    capsys.readouterr()
+    _error(capsys, _args("imitation", out, "--resume", "--action", "drive", steps=24),
+           "outputs 'intent'; this run uses --action drive")

@@ -8,6 +8,13 @@ checkpoint's window, or in the ``global`` layout (the window is cut from the sha
 way the env cuts it; a checkpoint with the whole-map view runs in the ``global`` layout
 only); anything else is a ``ValueError`` naming the mismatch.
 
+A checkpoint's ``meta["action"]`` says what the network's two outputs are: ``"drive"``
+(the env's action, forward and turn, as trained before 0.2.0's intent head) or ``"intent"``
+(the world velocity the robot should track, over its top speed: what the reference's
+turn-then-drive command tracks, :attr:`coverage_env.policies.TeamPolicy.intent`); an intent
+becomes the env's action by the same turn-then-drive every policy of the project drives
+with (:func:`drive_intents`).
+
 Without ``checkpoint=`` a policy loads the one shipped for the env's task: coverage tasks
 ``checkpoints/{algo}.pt`` (trained on ``procedural_obstacles_coverage``), exploration tasks
 ``checkpoints/{algo}_exploration.pt`` (trained on ``procedural_office_exploration``) where
@@ -23,7 +30,7 @@ import numpy as np
 
 from .features import FeatureSpec, vector_size
 
-__all__ = ["LearnedPolicy", "ImitationPolicy", "PPOPolicy", "BestLearnedPolicy", "CHECKPOINT_DIR",
+__all__ = ["drive_intents", "ACTIONS", "LearnedPolicy", "ImitationPolicy", "PPOPolicy", "BestLearnedPolicy", "CHECKPOINT_DIR",
            "shipped_checkpoint", "load_checkpoint", "check_compatible", "require_torch", "BEST"]
 
 CHECKPOINT_DIR = Path(__file__).resolve().parent / "checkpoints"
@@ -32,6 +39,39 @@ BEST = {"coverage": "imitation", "exploration": "imitation"}
 #: what a shipped checkpoint's file name adds to the algorithm's, per task
 TASK_SUFFIX = {"coverage": "", "exploration": "_exploration"}
 FORMAT = 1
+#: what a network's two outputs can be (``meta["action"]``; ``drive`` where a checkpoint says none)
+ACTIONS = ("drive", "intent")
+
+
+def drive_intents(intents, yaws, max_linear, max_angular) -> np.ndarray:
+    """The env's normalised actions ``(n, 2)`` float32 that track ``intents`` (``(n, 2)``: world
+    velocities over each robot's top speed, clipped to the unit disc) from headings ``yaws``
+    by turn-then-drive (:func:`coverage_env.policies.control.unicycle_command`, the drive of
+    the reference policy and the baselines).
+
+    >>> drive_intents([[1.0, 0.0], [0.0, 1.0]], [0.0, 0.0], [0.5, 0.5], [2.0, 2.0]).tolist()
+    [[1.0, 0.0], [0.0, 1.0]]
+    """
+    from coverage_env.policies.control import unicycle_command
+
+    u = np.asarray(intents, float).reshape(-1, 2)
+    norm = np.linalg.norm(u, axis=1, keepdims=True)
+    u = u / np.maximum(norm, 1.0)
+    lin = np.broadcast_to(np.asarray(max_linear, float), (len(u),))
+    ang = np.broadcast_to(np.asarray(max_angular, float), (len(u),))
+    out = np.empty((len(u), 2), np.float32)
+    for k, (v, yaw) in enumerate(zip(u * lin[:, None], np.asarray(yaws, float).reshape(-1))):
+        fwd, turn = unicycle_command(v, float(yaw), lin[k], ang[k])
+        out[k] = (fwd / lin[k], turn / ang[k])
+    return out
+
+
+def action_kind(meta: dict) -> str:
+    """``meta["action"]`` (``drive`` for checkpoints written before the intent head)."""
+    kind = meta.get("action", "drive")
+    if kind not in ACTIONS:
+        raise ValueError(f"checkpoint's action {kind!r} is not one of {', '.join(ACTIONS)}")
+    return kind
 
 
 def require_torch():
@@ -133,6 +173,10 @@ class LearnedPolicy:
         self.model.load_state_dict(ck["model"])
         self.model.eval()
         self.team = self.features.team
+        self.action = action_kind(self.meta)
+        self._index = {a: i for i, a in enumerate(env.possible_agents)}
+        self._max_linear = np.broadcast_to(np.asarray(env.max_linear, float), (len(self._index),))
+        self._max_angular = np.broadcast_to(np.asarray(env.max_angular, float), (len(self._index),))
 
     @classmethod
     def algo_for(cls, task: str) -> str:
@@ -165,7 +209,8 @@ class LearnedPolicy:
         """Nothing to reset (the policy is memoryless and deterministic)."""
 
     def act(self, observations: dict, agents=None) -> np.ndarray:
-        """``(len(agents), 2)`` float32 actions (the mean) for ``agents`` (the team by default)."""
+        """``(len(agents), 2)`` float32 outputs of the network (the mean) for ``agents`` (the
+        team by default): actions, or intents (:attr:`action`)."""
         agents = self.team if agents is None else list(agents)
         inputs = self.features(observations, agents)
         torch = self.torch
@@ -178,7 +223,15 @@ class LearnedPolicy:
         if not agents:
             return {}
         acts = self.act(observations, agents)
+        if self.action == "intent":
+            acts = self.to_env(acts, observations, agents)
         return {a: np.clip(acts[k], -1.0, 1.0).astype(np.float32) for k, a in enumerate(agents)}
+
+    def to_env(self, intents, observations: dict, agents) -> np.ndarray:
+        """Env actions for ``agents`` tracking their ``intents`` from their observed headings."""
+        idx = [self._index[a] for a in agents]
+        yaws = [float(observations[a]["pose"][2]) for a in agents]
+        return drive_intents(intents, yaws, self._max_linear[idx], self._max_angular[idx])
 
     def describe(self) -> dict:
         """The training record shipped beside the checkpoint (command, hardware, budget)."""

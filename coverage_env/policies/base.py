@@ -90,6 +90,9 @@ class TeamPolicy:
         self._state_of = env if s.obs_layout != "global" else None
         self._n_cells = int(self.shape[0] * self.shape[1])
         self.poses: np.ndarray | None = None  # this step's poses (n, 3), world, float32
+        #: the world velocity (m/s, guarded) each robot's last command tracked by turn-then-drive
+        #: (:meth:`command`): the intent behind the action, what a student can learn
+        self.intent = np.zeros((len(self.agents), 2))
         self.t = 0
 
     # ------------------------------------------------------------------ episode
@@ -98,6 +101,7 @@ class TeamPolicy:
         policies only."""
         self.t = 0
         self.stop.reset()
+        self.intent[:] = 0.0
 
     def __call__(self, observations: dict) -> dict:
         """Actions for the team's agents present in ``observations`` (external robots excluded)."""
@@ -197,7 +201,9 @@ class TeamPolicy:
         robot ``k`` at world ``pose``; no forward drive while the body touches a wall ahead,
         nor, with the teammates' world positions ``others_world``, into one in front."""
         wedged = self.guard.touching_ahead(p, float(pose[2]) - self.frames.origin[2], occ)
-        return drive_action(self.frames.to_world(v_chart, vector=True), pose, self.max_linear[k],
+        v_world = self.frames.to_world(v_chart, vector=True)
+        self.intent[k] = v_world
+        return drive_action(v_world, pose, self.max_linear[k],
                             self.max_angular[k], stop=self.stop, k=k, others=others_world,
                             wall_ahead=wedged)
 
