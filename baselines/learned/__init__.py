@@ -4,14 +4,15 @@ team reward, with ``python -m baselines.train`` (see :mod:`baselines.train` and
 ``docs/learned.md``).
 
 Registry names (``baselines.make_policy``): ``imitation`` and ``ppo`` load the checkpoints
-shipped in ``baselines/learned/checkpoints/`` (each with a JSON beside it: the exact command,
-the hardware, the budget); ``learned`` is the better of the two on the held-out maps.  They
+shipped in ``baselines/learned/checkpoints/`` for the env's task (each with a JSON beside it:
+the exact command, the hardware, the budget); ``learned`` is the better of the two on the
+held-out maps (``BEST``, per task).  They
 need torch (``pip install -e ".[learn]"``); this package imports without it, and building a
 policy without it is an ``ImportError`` that says what to install.
 """
 
-from .policy import (BEST, CHECKPOINT_DIR, BestLearnedPolicy, ImitationPolicy, LearnedPolicy, PPOPolicy,
-                     check_compatible, load_checkpoint, shipped_checkpoint)
+from .policy import (ACTIONS, BEST, CHECKPOINT_DIR, BestLearnedPolicy, ImitationPolicy, LearnedPolicy, PPOPolicy,
+                     check_compatible, drive_intents, load_checkpoint, shipped_checkpoint)
 
 __all__ = ["LearnedPolicy", "BestLearnedPolicy", "ImitationPolicy", "PPOPolicy", "BEST", "CHECKPOINT_DIR",
-           "check_compatible", "load_checkpoint", "shipped_checkpoint"]
+           "ACTIONS", "check_compatible", "drive_intents", "load_checkpoint", "shipped_checkpoint"]
