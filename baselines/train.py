@@ -715,8 +715,20 @@ def plot_curve(csv_path, png_path, title: str = "", explored: bool = False) -> b
         fig, ax = plt.subplots(figsize=(6, 3.6), dpi=110)
     if pts:
         x, y, s = map(np.array, zip(*pts))
-        ax.plot(x, y, label="learner's episodes")
-        ax.fill_between(x, y - s, y + s, alpha=0.25)
+        ax.plot(x, y, lw=0.8, alpha=0.6, label="learner's episodes")
+        ax.fill_between(x, y - s, y + s, alpha=0.2)
+        if len(y) >= 20:  # a running median over a tenth of the points: the trend under the noise
+            w = max(3, len(y) // 10)
+            med = np.array([np.median(y[max(0, i - w + 1):i + 1]) for i in range(len(y))])
+            ax.plot(x, med, color="C3", lw=1.6, label=f"running median ({w} iterations)")
+        # a rare episode far off (a start where the normaliser's floor applies) would flatten the
+        # rest: keep the axis on the 1st-99th percentiles and say how many points lie beyond
+        lo, hi = np.percentile(y, [1, 99])
+        pad = 0.15 * max(hi - lo, 1e-6)
+        off = int(np.sum((y < lo - pad) | (y > hi + pad)))
+        if off:
+            ax.set_ylim(lo - pad, hi + pad)
+            ax.text(0.01, 0.02, f"{off} point(s) off the scale", transform=ax.transAxes, fontsize=7)
     if ref:
         x, y = map(np.array, zip(*ref))
         ax.plot(x, y, ".", ms=3, color="gray", label="reference-driven episodes")

@@ -206,7 +206,13 @@ def test_whole_map_view_pools_the_shared_map():
 # (global layout, map_split="test", reset(seed=0)).  Regenerate after retraining with
 #   python -c "import tests.test_learned as t; t.print_pins()"
 PINNED = {
-    "imitation": [[0.274891, 0.943967], [0.285816, -0.850327], [0.120586, 0.935086]],
+    "imitation": [[0.0, 1.0], [0.457653, -0.952642], [0.327049, 1.0]],
+    "ppo": [[0.603554, 0.956711], [0.446353, -0.912762], [0.205767, 0.935035]],
+}
+# ... and the network's own outputs (the intent head's world velocities; for a drive head
+# the same as the actions), which the turn-then-drive's saturation cannot hide
+PINNED_RAW = {
+    "imitation": [[0.883218, -0.218457], [0.9271, -0.085973], [0.895956, -0.28664]],
     "ppo": [[0.603554, 0.956711], [0.446353, -0.912762], [0.205767, 0.935035]],
 }
 
@@ -221,8 +227,10 @@ def print_pins():  # pragma: no cover - a helper for regenerating PINNED
     env, obs = _pinned_obs()
     for algo, cls in (("imitation", ImitationPolicy), ("ppo", PPOPolicy)):
         if shipped_checkpoint(algo).is_file():
-            act = cls(env)(obs)
-            print(algo, [[round(float(x), 6) for x in act[a]] for a in env.possible_agents])
+            pol = cls(env)
+            act = pol(obs)
+            print(algo, [[round(float(x), 6) for x in act[a]] for a in env.possible_agents],
+                  "raw", [[round(float(x), 6) for x in r] for r in pol.act(obs)])
 
 
 @pytest.mark.parametrize("algo", ["imitation", "ppo"])
@@ -235,9 +243,35 @@ def test_shipped_checkpoint_actions_pinned(algo):
     act = pol(obs)
     got = np.array([act[a] for a in env.possible_agents])
     np.testing.assert_allclose(got, np.array(PINNED[algo]), atol=2e-5)
+    np.testing.assert_allclose(pol.act(obs), np.array(PINNED_RAW[algo]), atol=2e-5)
     rec = pol.describe()
     assert rec["command"].startswith(f"python -m baselines.train --algo {algo} --scenario {SCEN}")
     assert shipped_checkpoint(algo).stat().st_size < 2_000_000
+
+
+# The shipped exploration checkpoint (whole-map view, intent head) on the first observation
+# of procedural_office_exploration (global layout, map_split="test", reset(seed=0)): actions,
+# then the network's outputs.  Regenerate after retraining with the loop of this test.
+PINNED_EXPLORATION = (
+    [[0.0, 1.0], [0.0, 1.0], [0.0, -1.0], [0.290273, 0.048994]],
+    [[-0.502084, 0.685755], [-0.641974, 0.392347], [-0.704386, -0.254863], [0.123029, -0.263446]],
+)
+
+
+def test_shipped_exploration_checkpoint_actions_pinned():
+    path = shipped_checkpoint("imitation", "exploration")
+    if not path.is_file():
+        pytest.skip("no shipped exploration checkpoint")
+    env = coverage_env.parallel_env("procedural_office_exploration", map_split="test")
+    obs, _ = env.reset(seed=0)
+    pol = baselines.make_policy("learned", env)
+    assert pol.path == path and pol.meta["coarse"] > 0 and pol.action == "intent"
+    act = pol(obs)
+    np.testing.assert_allclose(np.array([act[a] for a in env.possible_agents]), PINNED_EXPLORATION[0], atol=2e-5)
+    np.testing.assert_allclose(pol.act(obs), PINNED_EXPLORATION[1], atol=2e-5)
+    assert pol.describe()["command"].startswith("python -m baselines.train --algo imitation "
+                                                "--scenario procedural_office_exploration")
+    assert path.stat().st_size < 2_000_000
 
 
 def test_registry_names():
