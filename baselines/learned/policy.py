@@ -155,12 +155,10 @@ class LearnedPolicy:
             torch.set_num_threads(int(threads))
         self.torch = torch
         if checkpoint is None:
-            task = getattr(env.scenario, "task", "coverage")
-            algo = self.algo_for(task)
-            path = shipped_checkpoint(algo, task)
-            if not path.is_file():
-                raise FileNotFoundError(f"no {algo} checkpoint is shipped for {task} tasks ({path.name}); "
-                                        "pass checkpoint=PATH (a policy.pt that python -m baselines.train wrote)")
+            path, missing = self._shipped(env.scenario)
+            if missing:
+                raise FileNotFoundError(f"{missing}; pass checkpoint=PATH (a policy.pt that python -m "
+                                        "baselines.train wrote)")
         else:
             path = Path(checkpoint)
         ck = load_checkpoint(path)
@@ -184,6 +182,15 @@ class LearnedPolicy:
         return cls.algo
 
     @classmethod
+    def _shipped(cls, scenario) -> tuple[Path, str | None]:
+        """The shipped checkpoint for ``scenario``'s task, and why it is missing (or ``None``)."""
+        task = getattr(scenario, "task", "coverage")
+        algo = cls.algo_for(task)
+        path = shipped_checkpoint(algo, task)
+        missing = None if path.is_file() else f"no {algo} checkpoint is shipped for {task} tasks ({path.name})"
+        return path, missing
+
+    @classmethod
     def unavailable(cls, scenario) -> str | None:
         """Why this policy cannot run ``scenario`` with its shipped checkpoint (torch
         missing, none shipped for its task), or ``None``: what ``baselines.evaluate`` checks
@@ -192,10 +199,9 @@ class LearnedPolicy:
             require_torch()
         except ImportError as e:
             return str(e)
-        task = getattr(scenario, "task", "coverage")
-        path = shipped_checkpoint(cls.algo_for(task), task)
-        if not path.is_file():
-            return f"no {cls.algo_for(task)} checkpoint is shipped for {task} tasks ({path.name})"
+        path, missing = cls._shipped(scenario)
+        if missing:
+            return missing
         from types import SimpleNamespace
 
         probe = SimpleNamespace(scenario=scenario, possible_agents=range(int(scenario.n_robots)))
